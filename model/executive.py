@@ -1,0 +1,649 @@
+"""The reference executive: the CX's goal reasoning with promises as labelled discrete steps.
+
+Every step is written as guard (a separate `can_<step>` function), then effect; whatever the
+effect does not mention stays the same (the frame).  `enabled_steps` is built from the very
+guards that `apply_step` checks, and the z3 encoding (encodings/transition.py) mirrors each
+step under the same name.  docs/steps.md explains the granularity.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Callable, Iterable, Iterator
+
+from promisecheck.model.errors import IllegalStep
+from promisecheck.model.formula import Atom, Promised, PromiseView, formulable, holds, promised_times
+from promisecheck.model.scenario import (
+    ActionInstance, Scenario, Slot, base_of, is_promise_token, promise_token,
+)
+from promisecheck.model.state import (
+    AgentState, Goal, GoalRef, Mode, Outcome, Phase, Promise, State, Step,
+)
+
+PROGRESS_STEPS = (
+    "formulate_goals", "request_locks", "reject_goal", "dispatch_goal", "acquire_delayed",
+    "start_action", "finish_action", "fail_action", "timeout_action", "complete_goal",
+    "retract_goal", "retry_next_child", "reformulate_maintain", "end_scenario",
+)
+"""Urgent steps: time may advance only when none of them is enabled."""
+
+STEP_NAMES = PROGRESS_STEPS + ("advance_time", "stall_agent")
+
+
+# --------------------------------------------------------------------------------------------
+# Views: facts and promises as an agent sees them
+# --------------------------------------------------------------------------------------------
+
+def initial_state(scn: Scenario) -> State:
+    """Every agent's TRY-ALL is SELECTED at time 0; no goals, promises or locks (xenonite §6)."""
+    agents = tuple(AgentState(Phase.FORMULATING, 0, -1, frozenset(), None, scn.init_local[i],
+                              frozenset()) for i in range(len(scn.agents)))
+    return State(0, scn.init_shared, agents, frozenset(), frozenset())
+
+
+def view(scn: Scenario, s: State, a: int) -> frozenset[Atom]:
+    """The agent's fact base: replicated facts, its own local facts, the static facts."""
+    return s.shared_facts | s.agents[a].local_facts | scn.agent_static[a]
+
+
+def promise_anchor(scn: Scenario, g: Goal) -> int:
+    """cx: valid-at = formulation time + offset; paper: the promise is made at dispatch."""
+    return g.formulated_at if scn.options.semantics == "cx" else g.dispatched_at
+
+
+def is_promising(scn: Scenario, g: Goal) -> bool:
+    """A goal's promises are active while it is DISPATCHED (with the planted bug: already
+    from COMMITTED, i.e. issued at formulation)."""
+    if scn.options.bug_promises_at_formulation:
+        return g.mode in (Mode.COMMITTED, Mode.DISPATCHED)
+    return g.mode == Mode.DISPATCHED
+
+
+def goal_ref(a: int, g: Goal) -> GoalRef:
+    return GoalRef(a, g.slot, g.formulated_at)
+
+
+def goal_promises(scn: Scenario, s: State, a: int, g: Goal) -> list[Promise]:
+    """The active promises of agent `a`'s goal: one per template, gone once now > valid-at."""
+    if not (scn.options.use_promises and is_promising(scn, g)):
+        return []
+    anchor = g.formulated_at if scn.options.semantics == "cx" else g.dispatched_at
+    if anchor < 0:
+        anchor = g.formulated_at
+    out = []
+    for k, t in enumerate(scn.slots[g.slot].promises):
+        valid = anchor + t.offset
+        if valid >= s.now:
+            out.append(Promise(goal_ref(a, g), k, t.atom, t.negated, valid, t.dni))
+    return out
+
+
+def promises(scn: Scenario, s: State) -> list[Promise]:
+    """Every existing active promise in the canonical order (ties: earlier wins): per agent,
+    its goal's promises by template, then its orphans by slot and template."""
+    out: list[Promise] = []
+    for a, ag in enumerate(s.agents):
+        if ag.goal is not None:
+            out.extend(goal_promises(scn, s, a, ag.goal))
+        out.extend(sorted((p for p in ag.orphans if p.valid_at >= s.now),
+                          key=lambda p: (p.goal.slot, p.template)))
+    return out
+
+
+def visible_promises(scn: Scenario, s: State, a: int) -> list[Promise]:
+    """Promises agent `a` knows: all if promises are replicated, else only its own."""
+    if not scn.options.use_promises:
+        return []
+    ps = promises(scn, s)
+    if scn.options.replicate_promises:
+        return ps
+    return [p for p in ps if p.goal.agent == a]
+
+
+def ref_key(ref: GoalRef) -> str:
+    return f"{ref.slot}#{ref.formulated_at}@{ref.agent}"
+
+
+def slot_promised(scn: Scenario, s: State, a: int, slot: Slot) -> Promised:
+    """sat, From and Until of the slot's precondition in agent `a`'s view."""
+    views = [PromiseView(p.atom, p.negated, p.valid_at, ref_key(p.goal))
+             for p in visible_promises(scn, s, a)]
+    return promised_times(slot.precondition, view(scn, s, a), views, s.now, scn.options.semantics)
+
+
+def passes_formulation(scn: Scenario, s: State, a: int, slot: Slot) -> bool:
+    """The Xenonite formulation rule: bindings hold, and sat_or_promised (cx-semantics §6)."""
+    facts = view(scn, s, a)
+    if slot.binding is not None and not holds(slot.binding, facts):
+        return False
+    p = slot_promised(scn, s, a, slot)
+    return formulable(p, s.now, slot.lookahead, scn.options.semantics, scn.options.use_promises)
+
+
+def passing_slots(scn: Scenario, s: State, a: int) -> frozenset[int]:
+    return frozenset(i for i in scn.agent_slots[a] if passes_formulation(scn, s, a, scn.slots[i]))
+
+
+# --------------------------------------------------------------------------------------------
+# Committing to a leaf: required resources, delayed set, plan
+# --------------------------------------------------------------------------------------------
+
+def _from_refs(scn: Scenario, s: State, a: int, slot: Slot) -> frozenset[GoalRef]:
+    p = slot_promised(scn, s, a, slot)
+    if p.sat:
+        return frozenset()
+    keys = {ref_key(q.goal): q.goal for q in visible_promises(scn, s, a)}
+    refs = {keys[k] for k in p.from_goals if k in keys}
+    return frozenset(r for r in refs if _is_current(s, r))
+
+
+def _is_current(s: State, ref: GoalRef) -> bool:
+    g = s.agents[ref.agent].goal
+    return g is not None and goal_ref(ref.agent, g) == ref
+
+
+def delayed_resources(scn: Scenario, s: State, a: int, refs: frozenset[GoalRef],
+                      slot: Slot) -> frozenset[str]:
+    """D ∩ R: base resources of the promising goals that are still dispatched (the RESOURCES
+    pseudo-promise, cx-semantics §3.4), restricted to the slot's own resources."""
+    if not (scn.options.promise_resources and refs):
+        return frozenset()
+    held: set[str] = set()
+    for ref in refs:
+        g = s.agents[ref.agent].goal
+        if g is not None and goal_ref(ref.agent, g) == ref and is_promising(scn, g):
+            held |= set(scn.slots[g.slot].resources)
+    return frozenset(r for r in slot.resources if r in held)
+
+
+def required_resources(scn: Scenario, slot: Slot, delayed: frozenset[str]) -> frozenset[str]:
+    """cx: PROMISE-r for every r, plus r unless delayed.  paper: promised-r only for delayed r.
+    Without promise resources (Dec-2021): exactly R."""
+    if not scn.options.promise_resources:
+        return frozenset(slot.resources)
+    out: set[str] = set()
+    for r in slot.resources:
+        if scn.options.semantics == "cx" or r in delayed:
+            out.add(promise_token(r))
+        if r not in delayed:
+            out.add(r)
+    return frozenset(out)
+
+
+def choose_plan(scn: Scenario, s: State, a: int, slot: Slot) -> int:
+    """The first plan-library entry whose `when` holds; -1 if none (planning fails)."""
+    facts = view(scn, s, a)
+    for i, plan in enumerate(slot.plans):
+        if plan.when is None or holds(plan.when, facts):
+            return i
+    return -1
+
+
+Expander = Callable[[Scenario, State, int, int], "tuple[ActionInstance, ...] | None"]
+"""Goal expansion by a planner: (scenario, state, agent, slot) → the plan, or None if none."""
+
+
+def commit(scn: Scenario, s: State, a: int, slot_index: int,
+           expander: Expander | None = None) -> Goal:
+    """FORMULATED → SELECTED → EXPANDED → COMMITTED (or SELECTED → FINISHED FAILED when there
+    is no plan: `fail_planning`).  Plans come from the plan library, or from `expander`."""
+    slot = scn.slots[slot_index]
+    sat = slot_promised(scn, s, a, slot).sat
+    refs = _from_refs(scn, s, a, slot)
+    delayed = delayed_resources(scn, s, a, refs, slot)
+    plan: tuple = ()
+    if expander is None:
+        variant = choose_plan(scn, s, a, slot)
+        ok = variant >= 0
+    else:
+        found = expander(scn, s, a, slot_index)
+        variant, ok = -1, found is not None
+        plan = found or ()
+    mode, outcome = (Mode.COMMITTED, Outcome.UNKNOWN) if ok else (Mode.FINISHED, Outcome.FAILED)
+    burst = s.agents[a].burst_at if s.agents[a].burst_at >= 0 else s.now
+    return Goal(slot_index, mode, outcome, burst, -1, refs, not sat,
+                required_resources(scn, slot, delayed), frozenset(), delayed, variant, 0,
+                False, -1, -1, plan)
+
+
+def plan_of(scn: Scenario, g: Goal) -> tuple[ActionInstance, ...]:
+    if g.plan_variant < 0:
+        return g.plan
+    return scn.slots[g.slot].plans[g.plan_variant].actions
+
+
+def next_action(scn: Scenario, g: Goal) -> ActionInstance | None:
+    plan = plan_of(scn, g)
+    return plan[g.pos] if g.pos < len(plan) else None
+
+
+# --------------------------------------------------------------------------------------------
+# Guards (one per step; `enabled_steps` and `apply_step` both use these)
+# --------------------------------------------------------------------------------------------
+
+def _live(s: State, a: int) -> bool:
+    return not s.ended and s.agents[a].phase != Phase.STALLED
+
+
+def _goal(s: State, a: int, mode: Mode) -> Goal | None:
+    g = s.agents[a].goal
+    return g if (_live(s, a) and g is not None and g.mode == mode) else None
+
+
+def can_formulate_goals(scn: Scenario, s: State, a: int, slot: int) -> bool:
+    return (_live(s, a) and s.agents[a].phase == Phase.FORMULATING
+            and slot in scn.agent_slots[a] and passes_formulation(scn, s, a, scn.slots[slot]))
+
+
+def can_request_locks(scn: Scenario, s: State, a: int) -> bool:
+    g = _goal(s, a, Mode.COMMITTED)
+    return (g is not None and not g.acquired and bool(g.required)
+            and all(s.lock_owner(r) is None for r in g.required))
+
+
+def can_reject_goal(scn: Scenario, s: State, a: int) -> bool:
+    g = _goal(s, a, Mode.COMMITTED)
+    return (g is not None and not g.acquired
+            and any(s.lock_owner(r) is not None for r in g.required))
+
+
+def can_dispatch_goal(scn: Scenario, s: State, a: int) -> bool:
+    g = _goal(s, a, Mode.COMMITTED)
+    return g is not None and g.required <= g.acquired
+
+
+def can_acquire_delayed(scn: Scenario, s: State, a: int, r: str) -> bool:
+    g = _goal(s, a, Mode.DISPATCHED)
+    if g is None or r not in g.delayed or r in g.acquired:
+        return False
+    return scn.options.bug_take_delayed_resource or s.lock_owner(r) is None
+
+
+def _waiting_action(scn: Scenario, s: State, a: int) -> ActionInstance | None:
+    g = _goal(s, a, Mode.DISPATCHED)
+    if g is None or g.running:
+        return None
+    return next_action(scn, g)
+
+
+def can_start_action(scn: Scenario, s: State, a: int, duration: int) -> bool:
+    act = _waiting_action(scn, s, a)
+    return (act is not None and act.duration[0] <= duration <= act.duration[1]
+            and holds(act.condition, view(scn, s, a)))
+
+
+def _ended_action(scn: Scenario, s: State, a: int) -> ActionInstance | None:
+    g = _goal(s, a, Mode.DISPATCHED)
+    if g is None or not g.running or s.now < g.ends_at:
+        return None
+    return next_action(scn, g)
+
+
+def can_finish_action(scn: Scenario, s: State, a: int) -> bool:
+    return _ended_action(scn, s, a) is not None
+
+
+def can_fail_action(scn: Scenario, s: State, a: int) -> bool:
+    act = _ended_action(scn, s, a)
+    return act is not None and act.may_fail
+
+
+def can_timeout_action(scn: Scenario, s: State, a: int) -> bool:
+    act = _waiting_action(scn, s, a)
+    g = s.agents[a].goal
+    return (act is not None and act.pending_timeout is not None
+            and s.now >= g.waiting_since + act.pending_timeout
+            and not holds(act.condition, view(scn, s, a)))
+
+
+def can_complete_goal(scn: Scenario, s: State, a: int) -> bool:
+    g = _goal(s, a, Mode.DISPATCHED)
+    return g is not None and not g.running and g.pos >= len(plan_of(scn, g))
+
+
+def can_retract_goal(scn: Scenario, s: State, a: int) -> bool:
+    return _goal(s, a, Mode.FINISHED) is not None
+
+
+def can_retry_next_child(scn: Scenario, s: State, a: int, slot: int) -> bool:
+    ag = s.agents[a]
+    return _live(s, a) and ag.phase == Phase.RETRYING and slot in ag.candidates
+
+
+def can_reformulate_maintain(scn: Scenario, s: State, a: int) -> bool:
+    ag = s.agents[a]
+    return (_live(s, a) and ag.phase == Phase.CYCLE_WAIT
+            and s.now > ag.cycle_start + scn.options.reformulate_after)
+
+
+def can_end_scenario(scn: Scenario, s: State) -> bool:
+    return not s.ended and holds(scn.end_condition, s.shared_facts | scn.static)
+
+
+def can_stall_agent(scn: Scenario, s: State, a: int) -> bool:
+    return _live(s, a) and scn.spec.agents[a].may_stall
+
+
+def next_event(scn: Scenario, s: State) -> int | None:
+    """The earliest time after now at which something can change: an action's end, a pending
+    timeout, a promise's expiry or its entry into a lookahead window, a MAINTAIN's
+    reformulation, a delayed effect.  None when nothing is ever due again."""
+    times = [t for t in _event_times(scn, s) if t > s.now]
+    return min(times) if times else None
+
+
+def _event_times(scn: Scenario, s: State) -> Iterator[int]:
+    formulating = any(ag.phase == Phase.FORMULATING for ag in s.agents)
+    shift = 1 if scn.options.semantics == "cx" else 0
+    for p in promises(scn, s):
+        yield p.valid_at + 1
+        if formulating:
+            for lt in scn.lookaheads:
+                yield p.valid_at - lt + shift
+    for a, ag in enumerate(s.agents):
+        if ag.phase == Phase.STALLED:
+            continue
+        if ag.phase == Phase.CYCLE_WAIT:
+            yield ag.cycle_start + scn.options.reformulate_after + 1
+        g = ag.goal
+        if g is not None and g.mode == Mode.DISPATCHED:
+            act = next_action(scn, g)
+            if g.running:
+                yield g.ends_at
+            elif act is not None and act.pending_timeout is not None:
+                yield g.waiting_since + act.pending_timeout
+    for due, _, _ in s.timers:
+        yield due
+
+
+def can_advance_time(scn: Scenario, s: State) -> bool:
+    if s.ended or next_event(scn, s) is None:
+        return False
+    return not any(st.name in PROGRESS_STEPS for st in _discrete_steps(scn, s))
+
+
+# --------------------------------------------------------------------------------------------
+# Enabled steps
+# --------------------------------------------------------------------------------------------
+
+def _discrete_steps(scn: Scenario, s: State) -> Iterator[Step]:
+    if can_end_scenario(scn, s):
+        yield Step("end_scenario")
+    for a in range(len(s.agents)):
+        yield from _agent_steps(scn, s, a)
+
+
+def _agent_steps(scn: Scenario, s: State, a: int) -> Iterator[Step]:
+    ag = s.agents[a]
+    if not _live(s, a):
+        return
+    if ag.phase == Phase.FORMULATING:
+        for slot in sorted(passing_slots(scn, s, a)):
+            yield Step("formulate_goals", a, (("goal", slot),))
+    for slot in sorted(ag.candidates):
+        if can_retry_next_child(scn, s, a, slot):
+            yield Step("retry_next_child", a, (("goal", slot),))
+    for name in ("request_locks", "reject_goal", "dispatch_goal", "finish_action", "fail_action",
+                 "timeout_action", "complete_goal", "retract_goal", "reformulate_maintain"):
+        if GUARDS[name](scn, s, a):
+            yield Step(name, a)
+    g = ag.goal
+    if g is not None:
+        for r in sorted(g.delayed):
+            if can_acquire_delayed(scn, s, a, r):
+                yield Step("acquire_delayed", a, (("resource", r),))
+        act = _waiting_action(scn, s, a)
+        if act is not None:
+            for d in range(act.duration[0], act.duration[1] + 1):
+                if can_start_action(scn, s, a, d):
+                    yield Step("start_action", a, (("duration", d),))
+    if can_stall_agent(scn, s, a):
+        yield Step("stall_agent", a)
+
+
+def enabled_steps(scn: Scenario, s: State) -> list[Step]:
+    """Every labelled step enabled in `s`, in a fixed order."""
+    steps = list(_discrete_steps(scn, s))
+    if can_advance_time(scn, s):
+        steps.append(Step("advance_time", None, (("to", next_event(scn, s)),)))
+    return steps
+
+
+def is_deadlocked(scn: Scenario, s: State) -> bool:
+    """Not final, and no step but stall_agent can ever fire again."""
+    return not s.ended and all(st.name == "stall_agent" for st in enabled_steps(scn, s))
+
+
+def successors(scn: Scenario, s: State) -> list[tuple[Step, State]]:
+    return [(st, apply_step(scn, s, st)) for st in enabled_steps(scn, s)]
+
+
+# --------------------------------------------------------------------------------------------
+# Effects
+# --------------------------------------------------------------------------------------------
+
+def _set_agent(s: State, a: int, **changes: object) -> State:
+    agents = list(s.agents)
+    agents[a] = replace(agents[a], **changes)
+    return replace(s, agents=tuple(agents))
+
+
+def _set_goal(s: State, a: int, **changes: object) -> State:
+    return _set_agent(s, a, goal=replace(s.agents[a].goal, **changes))
+
+
+def _release(s: State, a: int, resources: Iterable[str]) -> State:
+    rs = set(resources)
+    return replace(s, locks=frozenset((r, o) for r, o in s.locks if not (r in rs and o == a)))
+
+
+def _withdraw_promises(scn: Scenario, s: State, a: int, failed: bool) -> State:
+    """drop_promises_of_ended_goal: the goal's promises go, except do-not-invalidate ones,
+    which live on until they expire (cx semantics; the paper has no do-not-invalidate)."""
+    g = s.agents[a].goal
+    keep_all = failed and scn.options.bug_keep_promises_on_failure
+    kept = {p for p in goal_promises(scn, s, a, g)
+            if keep_all or (p.dni and scn.options.semantics == "cx")}
+    if not kept:
+        return s
+    keys = {(p.goal.slot, p.template) for p in kept}
+    old = {p for p in s.agents[a].orphans if (p.goal.slot, p.template) not in keys}
+    return _set_agent(s, a, orphans=frozenset(old | kept))
+
+
+def effect_formulate_goals(scn: Scenario, s: State, a: int, slot: int,
+                           expander: Expander | None = None) -> State:
+    passing = passing_slots(scn, s, a)
+    s = _set_agent(s, a, burst_at=s.now)
+    goal = commit(scn, s, a, slot, expander)
+    return _set_agent(s, a, phase=Phase.ACTIVE, candidates=passing - {slot}, goal=goal)
+
+
+def effect_request_locks(scn: Scenario, s: State, a: int) -> State:
+    g = s.agents[a].goal
+    s = replace(s, locks=s.locks | {(r, a) for r in g.required})
+    return _set_goal(s, a, acquired=g.required)
+
+
+def effect_reject_goal(scn: Scenario, s: State, a: int) -> State:
+    if scn.options.bug_reject_to_formulated:
+        ag = s.agents[a]
+        return _set_agent(s, a, goal=None, phase=Phase.RETRYING,
+                          candidates=ag.candidates | {ag.goal.slot})
+    return _set_goal(s, a, mode=Mode.FINISHED, outcome=Outcome.REJECTED)
+
+
+def effect_dispatch_goal(scn: Scenario, s: State, a: int) -> State:
+    """DISPATCHED; promises activated; siblings pruned; PROMISE-r of resources already held
+    dropped and released; delayed resources requested."""
+    g = s.agents[a].goal
+    drop = {promise_token(r) for r in scn.slots[g.slot].resources
+            if r in g.acquired and promise_token(r) in g.acquired}
+    required = (g.required - drop) | g.delayed
+    s = _release(s, a, drop)
+    s = _set_agent(s, a, candidates=frozenset())
+    return _set_goal(s, a, mode=Mode.DISPATCHED, dispatched_at=s.now, required=required,
+                     acquired=g.acquired - drop, waiting_since=s.now)
+
+
+def effect_acquire_delayed(scn: Scenario, s: State, a: int, r: str) -> State:
+    """The handover: r acquired, then PROMISE-r dropped from required and released."""
+    g = s.agents[a].goal
+    tok = promise_token(r)
+    locks = frozenset((x, o) for x, o in s.locks if x != r) | {(r, a)}
+    s = replace(s, locks=locks)
+    s = _release(s, a, [tok])
+    return _set_goal(s, a, acquired=(g.acquired | {r}) - {tok}, required=g.required - {tok})
+
+
+def effect_start_action(scn: Scenario, s: State, a: int, duration: int) -> State:
+    """RUNNING; in the integer-second loop it ends in second now + d + 1 (xenonite §10)."""
+    return _set_goal(s, a, running=True, ends_at=s.now + duration + 1)
+
+
+def _apply_facts(scn: Scenario, s: State, a: int, act: ActionInstance) -> State:
+    """All effects at once at the end (cx §7.3): deletes, then adds (adds win)."""
+    local, shared = s.agents[a].local_facts, s.shared_facts
+    dl = {x for x in act.deletes if x[0] in scn.local_preds}
+    ds = {x for x in act.deletes if x[0] in scn.shared_preds}
+    al = {x for x in act.adds if x[0] in scn.local_preds}
+    as_ = {x for x in act.adds if x[0] in scn.shared_preds}
+    s = replace(s, shared_facts=frozenset((shared - ds) | as_))
+    timers = s.timers | {(s.now + d, atom, v) for d, atom, v in act.timer_effects}
+    s = replace(s, timers=frozenset(timers))
+    return _set_agent(s, a, local_facts=frozenset((local - dl) | al))
+
+
+def effect_finish_action(scn: Scenario, s: State, a: int) -> State:
+    g = s.agents[a].goal
+    s = _apply_facts(scn, s, a, next_action(scn, g))
+    return _set_goal(s, a, running=False, ends_at=-1, pos=g.pos + 1, waiting_since=s.now)
+
+
+def _fail(scn: Scenario, s: State, a: int) -> State:
+    s = _withdraw_promises(scn, s, a, failed=True)
+    return _set_goal(s, a, mode=Mode.FINISHED, outcome=Outcome.FAILED, running=False, ends_at=-1)
+
+
+def effect_fail_action(scn: Scenario, s: State, a: int) -> State:
+    """The action ends EXECUTION-FAILED → FAILED; its goal FINISHED (FAILED, ACTION-FAILED)."""
+    return _fail(scn, s, a)
+
+
+def effect_timeout_action(scn: Scenario, s: State, a: int) -> State:
+    """The pending action times out: it and its goal fail (the paper's execution monitoring)."""
+    return _fail(scn, s, a)
+
+
+def effect_complete_goal(scn: Scenario, s: State, a: int) -> State:
+    s = _withdraw_promises(scn, s, a, failed=False)
+    return _set_goal(s, a, mode=Mode.FINISHED, outcome=Outcome.COMPLETED)
+
+
+def effect_retract_goal(scn: Scenario, s: State, a: int) -> State:
+    """evaluate_goal, retract_child, release_resources, delete_goal; then the TRY-ALL retries a
+    FORMULATED sibling, or it and the MAINTAIN finish (complete/fail_try_all, finish_maintain)."""
+    ag = s.agents[a]
+    g = ag.goal
+    keep = g.outcome == Outcome.FAILED and scn.options.bug_keep_locks_on_failure
+    if not keep:
+        s = _release(s, a, g.acquired)
+    retry = g.outcome != Outcome.COMPLETED and bool(ag.candidates)
+    if retry:
+        return _set_agent(s, a, goal=None, phase=Phase.RETRYING)
+    return _set_agent(s, a, goal=None, phase=Phase.CYCLE_WAIT, candidates=frozenset())
+
+
+def effect_retry_next_child(scn: Scenario, s: State, a: int, slot: int,
+                            expander: Expander | None = None) -> State:
+    goal = commit(scn, s, a, slot, expander)
+    ag = s.agents[a]
+    return _set_agent(s, a, phase=Phase.ACTIVE, candidates=ag.candidates - {slot}, goal=goal)
+
+
+def effect_reformulate_maintain(scn: Scenario, s: State, a: int) -> State:
+    return _set_agent(s, a, phase=Phase.FORMULATING, cycle_start=s.now, burst_at=-1)
+
+
+def effect_end_scenario(scn: Scenario, s: State) -> State:
+    """D5: every agent deletes all its goals (no lifecycle); the mission is over."""
+    agents = tuple(replace(ag, goal=None, candidates=frozenset(), orphans=frozenset())
+                   for ag in s.agents)
+    return replace(s, agents=agents, locks=frozenset(), ended=True)
+
+
+def effect_advance_time(scn: Scenario, s: State, to: int) -> State:
+    """Time jumps to the next event; expired promises go (expire_promise), due delayed
+    effects are applied."""
+    facts = set(s.shared_facts)
+    for due, atom, value in sorted(s.timers):
+        if due <= to:
+            (facts.add if value else facts.discard)(atom)
+    agents = tuple(replace(ag, orphans=frozenset(p for p in ag.orphans if p.valid_at >= to))
+                   for ag in s.agents)
+    return replace(s, now=to, shared_facts=frozenset(facts), agents=agents,
+                   timers=frozenset(t for t in s.timers if t[0] > to))
+
+
+def effect_stall_agent(scn: Scenario, s: State, a: int) -> State:
+    return _set_agent(s, a, phase=Phase.STALLED)
+
+
+GUARDS = {
+    "request_locks": can_request_locks, "reject_goal": can_reject_goal,
+    "dispatch_goal": can_dispatch_goal, "finish_action": can_finish_action,
+    "fail_action": can_fail_action, "timeout_action": can_timeout_action,
+    "complete_goal": can_complete_goal, "retract_goal": can_retract_goal,
+    "reformulate_maintain": can_reformulate_maintain,
+}
+
+EFFECTS = {
+    "request_locks": effect_request_locks, "reject_goal": effect_reject_goal,
+    "dispatch_goal": effect_dispatch_goal, "finish_action": effect_finish_action,
+    "fail_action": effect_fail_action, "timeout_action": effect_timeout_action,
+    "complete_goal": effect_complete_goal, "retract_goal": effect_retract_goal,
+    "reformulate_maintain": effect_reformulate_maintain, "stall_agent": effect_stall_agent,
+}
+
+
+def is_enabled(scn: Scenario, s: State, step: Step) -> bool:
+    """The step's own guard (for advance_time: the jump target must be the next event)."""
+    a, ch = step.agent, dict(step.choice)
+    if step.name == "advance_time":
+        return can_advance_time(scn, s) and ch.get("to") == next_event(scn, s)
+    if step.name == "end_scenario":
+        return can_end_scenario(scn, s)
+    if a is None or not 0 <= a < len(s.agents):
+        return False
+    if step.name == "formulate_goals":
+        return can_formulate_goals(scn, s, a, int(ch["goal"]))
+    if step.name == "retry_next_child":
+        return can_retry_next_child(scn, s, a, int(ch["goal"]))
+    if step.name == "acquire_delayed":
+        return can_acquire_delayed(scn, s, a, str(ch["resource"]))
+    if step.name == "start_action":
+        return can_start_action(scn, s, a, int(ch["duration"]))
+    if step.name == "stall_agent":
+        return can_stall_agent(scn, s, a)
+    guard = GUARDS.get(step.name)
+    return guard is not None and guard(scn, s, a)
+
+
+def apply_step(scn: Scenario, s: State, step: Step, expander: Expander | None = None) -> State:
+    """The state after `step`; IllegalStep if its guard is false in `s`.  `expander` replaces
+    the plan library by a planner (simulation only)."""
+    if not is_enabled(scn, s, step):
+        raise IllegalStep(f"{step.label(scn.agents)} is not enabled at t={s.now}")
+    a, ch = step.agent, dict(step.choice)
+    if step.name == "advance_time":
+        return effect_advance_time(scn, s, int(ch["to"]))
+    if step.name == "end_scenario":
+        return effect_end_scenario(scn, s)
+    if step.name == "formulate_goals":
+        return effect_formulate_goals(scn, s, a, int(ch["goal"]), expander)
+    if step.name == "retry_next_child":
+        return effect_retry_next_child(scn, s, a, int(ch["goal"]), expander)
+    if step.name == "acquire_delayed":
+        return effect_acquire_delayed(scn, s, a, str(ch["resource"]))
+    if step.name == "start_action":
+        return effect_start_action(scn, s, a, int(ch["duration"]))
+    return EFFECTS[step.name](scn, s, a)

@@ -1,0 +1,138 @@
+"""The simulator: runs a scenario under a seeded scheduler and records the trace."""
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass, field
+from typing import Callable, Iterator
+
+from promisecheck.model.executive import (
+    apply_step, enabled_steps, goal_ref, initial_state, is_deadlocked, promises,
+)
+from promisecheck.model.scenario import Scenario
+from promisecheck.model.state import GoalRef, Mode, Outcome, State, Step
+
+Chooser = Callable[[list[Step]], Step]
+
+
+@dataclass
+class Run:
+    """A path of the executive: states[i] --steps[i]--> states[i+1]."""
+    scenario: Scenario
+    states: list[State]
+    steps: list[Step]
+    status: str = "running"   # completed | deadlock | time bound | step bound
+    planning: list[dict] = field(default_factory=list)
+
+    @property
+    def final(self) -> State:
+        return self.states[-1]
+
+    @property
+    def makespan(self) -> int | None:
+        """Seconds from the first TRY-ALL (time 0) to the end of the scenario."""
+        for st, s in zip(self.steps, self.states):
+            if st.name == "end_scenario":
+                return s.now
+        return None
+
+
+def weighted_chooser(rng: random.Random) -> Chooser:
+    """Uniform over steps, except that failure injection is rare (stall 2 %, fail 1 in 4)."""
+    def choose(steps: list[Step]) -> Step:
+        weights = [0.02 if st.name == "stall_agent" else 0.33 if st.name == "fail_action"
+                   else 1.0 for st in steps]
+        return rng.choices(steps, weights)[0]
+    return choose
+
+
+def simulate(scn: Scenario, seed: int = 0, *, max_steps: int = 200_000,
+             time_bound: int | None = None, chooser: Chooser | None = None,
+             stepper: Callable[[Scenario, State, Step], State] = apply_step,
+             start: State | None = None) -> Run:
+    """Run until the scenario ends, deadlocks, or a bound is hit."""
+    choose = chooser or weighted_chooser(random.Random(seed))
+    bound = scn.spec.horizon if time_bound is None else time_bound
+    s = start if start is not None else initial_state(scn)
+    run = Run(scn, [s], [])
+    for _ in range(max_steps):
+        if s.ended:
+            run.status = "completed"
+            return run
+        steps = enabled_steps(scn, s)
+        progress = [st for st in steps if st.name != "stall_agent"]
+        if not progress:
+            run.status = "deadlock"
+            return run
+        step = choose(steps)
+        if step.name == "advance_time" and dict(step.choice)["to"] > bound:
+            run.status = "time bound"
+            return run
+        s = stepper(scn, s, step)
+        run.steps.append(step)
+        run.states.append(s)
+    run.status = "completed" if s.ended else "step bound"
+    return run
+
+
+# --------------------------------------------------------------------------------------------
+# Goal intervals (for timelines and reports)
+# --------------------------------------------------------------------------------------------
+
+@dataclass
+class GoalInterval:
+    ref: GoalRef
+    agent: str
+    label: str
+    family: str
+    formulated: int
+    dispatched: int | None = None
+    finished: int | None = None
+    outcome: str = "UNKNOWN"
+    promise_based: bool = False
+
+
+def goal_intervals(run: Run) -> list[GoalInterval]:
+    """Every leaf goal that was committed to, with its formulation, dispatch and end times."""
+    scn = run.scenario
+    seen: dict[GoalRef, GoalInterval] = {}
+    for s in run.states:
+        for a, ag in enumerate(s.agents):
+            g = ag.goal
+            if g is None:
+                continue
+            ref = goal_ref(a, g)
+            slot = scn.slots[g.slot]
+            iv = seen.setdefault(ref, GoalInterval(ref, scn.agents[a], slot.name, slot.family,
+                                                   g.formulated_at))
+            iv.promise_based = iv.promise_based or g.promise_based
+            if g.mode == Mode.DISPATCHED and iv.dispatched is None:
+                iv.dispatched = s.now
+            if g.mode == Mode.FINISHED and iv.finished is None:
+                iv.finished = s.now
+                iv.outcome = Outcome(g.outcome).name
+    return sorted(seen.values(), key=lambda iv: (iv.formulated, iv.agent))
+
+
+def promise_intervals(run: Run) -> Iterator[tuple[str, str, int, int]]:
+    """(agent, literal, first seen, valid-at) for every promise that became visible."""
+    first: dict[tuple, int] = {}
+    info: dict[tuple, tuple[str, str, int]] = {}
+    for s in run.states:
+        for p in promises(run.scenario, s):
+            key = (p.goal, p.template)
+            first.setdefault(key, s.now)
+            lit = f"{'not ' if p.negated else ''}({p.atom[0]} {' '.join(p.atom[1])})"
+            info[key] = (run.scenario.agents[p.goal.agent], lit, p.valid_at)
+    for key, t0 in first.items():
+        agent, lit, valid = info[key]
+        yield agent, lit, t0, valid
+
+
+def summary(run: Run) -> dict:
+    """The numbers a person asks for first."""
+    ivs = goal_intervals(run)
+    return {"scenario": run.scenario.name, "status": run.status, "makespan": run.makespan,
+            "steps": len(run.steps), "final_time": run.final.now,
+            "goals": len(ivs), "completed": sum(iv.outcome == "COMPLETED" for iv in ivs),
+            "promise_based": sum(iv.promise_based for iv in ivs),
+            "deadlocked": is_deadlocked(run.scenario, run.final)}
