@@ -1,0 +1,358 @@
+"""The claims, each stated once: a concrete check on executive states or steps, and the same
+claim as a z3 formula over the encoding's variables ("bad" = the claim is violated).
+
+A state claim is violated in a state; a step claim is violated by one transition.
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Callable
+
+import networkx as nx
+import z3
+
+from promisecheck.encodings.layout import NONE_TIME
+from promisecheck.encodings.transition import STEP_KINDS, Encoding, z3_holds
+from promisecheck.model.executive import (
+    goal_ref, is_deadlocked, next_action, plan_of, promise_anchor, promises, view,
+)
+from promisecheck.model.formula import holds
+from promisecheck.model.scenario import Scenario
+from promisecheck.model.state import Mode, Outcome, Phase, State, Step
+
+
+def _or(xs) -> z3.BoolRef:
+    xs = list(xs)
+    return z3.BoolVal(False) if not xs else xs[0] if len(xs) == 1 else z3.Or(xs)
+
+
+def _and(xs) -> z3.BoolRef:
+    xs = list(xs)
+    return z3.BoolVal(True) if not xs else xs[0] if len(xs) == 1 else z3.And(xs)
+
+
+@dataclass(frozen=True)
+class Claim:
+    name: str
+    kind: str  # "state" | "step"
+    doc: str
+    concrete: Callable
+    symbolic: Callable
+
+
+# ============================================================================ deadlock_freedom
+def deadlock_concrete(scn: Scenario, s: State) -> str | None:
+    """deadlock_freedom: □ (¬final → some step but stall_agent is enabled).  A state that is
+    not final, with nothing enabled, nothing running, no timer armed and no promise time
+    ahead, is a deadlock."""
+    if not is_deadlocked(scn, s):
+        return None
+    stuck = [f"{scn.agents[a]}: {scn.slots[ag.goal.slot].name} {Mode(ag.goal.mode).name}"
+             for a, ag in enumerate(s.agents) if ag.goal is not None]
+    return f"deadlock at t={s.now}: " + ("; ".join(stuck) or "no goal can be formulated")
+
+
+def deadlock_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
+    return enc.deadlocked(enc.sv(i))
+
+
+# ============================================================================ promise_graph_acyclic
+def wait_for_graph(scn: Scenario, s: State) -> nx.DiGraph:
+    """g → g′ when g was formulated from a promise of g′ (still g′'s current goal), or g (COMMITTED
+    or DISPATCHED) requires a resource it has not acquired that g′ holds.  Nodes are agents'
+    current goals."""
+    g = nx.DiGraph()
+    for a, ag in enumerate(s.agents):
+        if ag.goal is not None:
+            g.add_node(a, label=f"{scn.slots[ag.goal.slot].name}@{scn.agents[a]}")
+    for a, ag in enumerate(s.agents):
+        x = ag.goal
+        if x is None:
+            continue
+        for ref in x.from_goals:
+            y = s.agents[ref.agent].goal
+            if y is not None and goal_ref(ref.agent, y) == ref:
+                g.add_edge(a, ref.agent, why="formulated from its promise")
+        if x.mode in (Mode.COMMITTED, Mode.DISPATCHED):
+            for r in sorted(x.required - x.acquired):
+                for b, bg in enumerate(s.agents):
+                    if b != a and bg.goal is not None and r in bg.goal.acquired:
+                        g.add_edge(a, b, why=f"waits for {r}")
+    return g
+
+
+def acyclic_concrete(scn: Scenario, s: State) -> str | None:
+    """promise_graph_acyclic: the wait-for graph has no cycle; a violation names the cycle."""
+    g = wait_for_graph(scn, s)
+    try:
+        cycle = nx.find_cycle(g)
+    except nx.NetworkXNoCycle:
+        return None
+    parts = [f"{g.nodes[u]['label']} → {g.nodes[v]['label']} ({g.edges[u, v]['why']})" for u, v in cycle]
+    return "wait-for cycle: " + "; ".join(parts)
+
+
+def _edge(enc: Encoding, v, a: int, b: int) -> z3.BoolRef:
+    formulated = z3.And(v.from_cur[a][b], v.has_goal[b], v.gslot[b] == v.from_slot[a][b],
+                        v.gfat[b] == v.from_fat[a][b])
+    if a == b:
+        return z3.BoolVal(False)
+    waiting = z3.And(v.has_goal[a], _or([v.gmode[a] == int(Mode.COMMITTED), v.gmode[a] == int(Mode.DISPATCHED)]),
+                     v.has_goal[b],
+                     _or(z3.And(v.req[a][r], z3.Not(v.acq[a][r]), v.acq[b][r]) for r in enc.scn.resources))
+    return z3.Or(formulated, waiting)
+
+
+def acyclic_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
+    v = enc.sv(i)
+    cycles = []
+    n = enc.n
+    for k in range(2, n + 1):
+        for perm in itertools.permutations(range(n), k):
+            if perm[0] != min(perm):
+                continue
+            cycles.append(_and(_edge(enc, v, perm[j], perm[(j + 1) % k]) for j in range(k)))
+    return _or(cycles)
+
+
+# ============================================================================ timeout_soundness
+def timeout_state_concrete(scn: Scenario, s: State) -> str | None:
+    """timeout_soundness (state part): no pending action waits past its timeout; no dangling
+    promise (a promise that is not do-not-invalidate whose goal is no longer dispatched); no
+    leaked lock (a lock whose owner's goal does not hold it)."""
+    for a, ag in enumerate(s.agents):
+        g = ag.goal
+        if g is not None and g.mode == Mode.DISPATCHED and not g.running and ag.phase != Phase.STALLED:
+            act = next_action(scn, g)
+            if (act is not None and act.pending_timeout is not None
+                    and s.now > g.waiting_since + act.pending_timeout
+                    and not holds(act.condition, view(scn, s, a))):
+                return f"{act.action} of {scn.slots[g.slot].name}@{scn.agents[a]} waits past its timeout"
+        for p in ag.orphans:
+            if p.valid_at >= s.now and not (p.dni and scn.options.semantics == "cx"):
+                return (f"dangling promise {p.atom} of {scn.slots[p.goal.slot].name}@{scn.agents[a]} "
+                        f"after its goal ended")
+    for r, o in sorted(s.locks):
+        g = s.agents[o].goal
+        if g is None or r not in g.acquired:
+            return f"leaked lock {r} held by {scn.agents[o]} without a goal that holds it"
+    return None
+
+
+def timeout_step_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | None:
+    """timeout_soundness (step part): no action starts while its precondition is false; no
+    goal times out at or before the promised time it was formulated from (From at commit)."""
+    if st.name == "start_action":
+        g = s.agents[st.agent].goal
+        act = next_action(scn, g)
+        if not holds(act.condition, view(scn, s, st.agent)):
+            return f"{act.action} started while its precondition is false"
+    if st.name == "timeout_action":
+        g = s.agents[st.agent].goal
+        if g.promise_based and g.promised_from >= 0 and s.now <= g.promised_from:
+            return (f"{scn.slots[g.slot].name}@{scn.agents[st.agent]} timed out at t={s.now}, "
+                    f"before the promised time {g.promised_from} it was formulated from")
+    return None
+
+
+def timeout_state_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
+    v = enc.sv(i)
+    scn, n = enc.scn, enc.n
+    bad = []
+    for a in range(n):
+        has, t = enc.timeout_of(v, a)
+        bad.append(z3.And(v.has_goal[a], v.gmode[a] == int(Mode.DISPATCHED), z3.Not(v.running[a]),
+                          v.phase[a] != int(Phase.STALLED), z3.ULT(v.pos[a], enc.plan_len(v, a)), has,
+                          z3.UGT(v.now, v.waiting[a] + t), z3.Not(enc.cond_holds(v, a))))
+        for (sl, k), (p, valid, _) in v.orphan[a].items():
+            tmpl = scn.slots[sl].promises[k]
+            if not (tmpl.dni and scn.options.semantics == "cx"):
+                bad.append(z3.And(p, z3.UGE(valid, v.now)))
+    for r in scn.resources:
+        for o in range(n):
+            bad.append(z3.And(v.owner[r] == o, z3.Not(z3.And(v.has_goal[o], v.acq[o][r]))))
+    return _or(bad)
+
+
+def timeout_step_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
+    v, sel = enc.sv(i), enc.sel(i)
+    bad = []
+    for a in range(enc.n):
+        started = z3.And(sel.kind == STEP_KINDS.index("start_action"), sel.who == a)
+        bad.append(z3.And(started, z3.Not(enc.cond_holds(v, a))))
+        timed = z3.And(sel.kind == STEP_KINDS.index("timeout_action"), sel.who == a)
+        bad.append(z3.And(timed, v.gpb[a], v.gpfrom[a] != NONE_TIME, z3.ULE(v.now, v.gpfrom[a])))
+    return _or(bad)
+
+
+# ============================================================================ resources_held_exclusively
+def exclusive_concrete(scn: Scenario, s: State) -> str | None:
+    """resources_held_exclusively: □ no resource (PROMISE-r tokens included) is in the
+    acquired set of two goals."""
+    for a, b in itertools.combinations(range(len(s.agents)), 2):
+        x, y = s.agents[a].goal, s.agents[b].goal
+        if x is not None and y is not None and x.acquired & y.acquired:
+            r = sorted(x.acquired & y.acquired)[0]
+            return (f"{r} held by {scn.slots[x.slot].name}@{scn.agents[a]} and "
+                    f"{scn.slots[y.slot].name}@{scn.agents[b]}")
+    return None
+
+
+def exclusive_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
+    v = enc.sv(i)
+    return _or(z3.And(v.acq[a][r], v.acq[b][r]) for r in enc.scn.resources
+               for a, b in itertools.combinations(range(enc.n), 2))
+
+
+# ============================================================================ lifecycle_legal
+_EDGES = {
+    ("NONE", "U"): [("FORMULATED", "U")],
+    ("FORMULATED", "U"): [("SELECTED", "U"), ("RETRACTED", "REJECTED")],
+    ("SELECTED", "U"): [("EXPANDED", "U"), ("FINISHED", "FAILED")],
+    ("EXPANDED", "U"): [("COMMITTED", "U")],
+    ("COMMITTED", "U"): [("DISPATCHED", "U"), ("FINISHED", "REJECTED")],
+    ("DISPATCHED", "U"): [("FINISHED", "COMPLETED"), ("FINISHED", "FAILED")],
+}
+for _o in ("COMPLETED", "FAILED", "REJECTED"):
+    _EDGES[("FINISHED", _o)] = [("EVALUATED", _o)]
+    _EDGES[("EVALUATED", _o)] = [("RETRACTED", _o)]
+    _EDGES[("RETRACTED", _o)] = [("NONE", "U")]
+_OUT = {"U": Outcome.UNKNOWN, "COMPLETED": Outcome.COMPLETED, "FAILED": Outcome.FAILED,
+        "REJECTED": Outcome.REJECTED}
+
+
+def legal_pairs() -> frozenset[tuple[tuple[int, int], tuple[int, int]]]:
+    """The CX's mode transitions (cx-semantics §2.3, D1, D2, D5) closed under sequencing within
+    one macro-step: reflexive, transitive, never through deletion and re-creation."""
+    out = set()
+    for start in _EDGES:
+        seen, todo = {start}, [start]
+        while todo:
+            x = todo.pop()
+            if x[0] == "NONE" and x != start:
+                continue
+            for y in _EDGES.get(x, []):
+                if y not in seen:
+                    seen.add(y)
+                    todo.append(y)
+        for y in seen:
+            out.add(((int(Mode[start[0]]), int(_OUT[start[1]])), (int(Mode[y[0]]), int(_OUT[y[1]]))))
+    return frozenset(out)
+
+
+LEGAL = legal_pairs()
+
+
+def slot_mode(s: State, agent: int, slot: int) -> tuple[int, int]:
+    ag = s.agents[agent]
+    if ag.goal is not None and ag.goal.slot == slot:
+        return int(ag.goal.mode), int(ag.goal.outcome)
+    if slot in ag.candidates:
+        return int(Mode.FORMULATED), int(Outcome.UNKNOWN)
+    return int(Mode.NONE), int(Outcome.UNKNOWN)
+
+
+def lifecycle_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | None:
+    """lifecycle_legal: every goal's (mode, outcome) changes only along the CX's transitions."""
+    for a in range(len(s.agents)):
+        for sl in scn.agent_slots[a]:
+            x, y = slot_mode(s, a, sl), slot_mode(s2, a, sl)
+            if x != y and (x, y) not in LEGAL:
+                return (f"{scn.slots[sl].name}@{scn.agents[a]}: {Mode(x[0]).name}({Outcome(x[1]).name}) → "
+                        f"{Mode(y[0]).name}({Outcome(y[1]).name}) is not a CX transition")
+    return None
+
+
+def _zmode(v, a: int, sl: int) -> tuple[z3.BitVecRef, z3.BitVecRef]:
+    here = z3.And(v.has_goal[a], v.gslot[a] == sl)
+    m = z3.If(here, v.gmode[a], z3.If(v.cand[a][sl], z3.BitVecVal(int(Mode.FORMULATED), 4),
+                                      z3.BitVecVal(0, 4)))
+    o = z3.If(here, v.gout[a], z3.BitVecVal(0, 2))
+    return m, o
+
+
+def lifecycle_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
+    v, w = enc.sv(i), enc.sv(i + 1)
+    bad = []
+    for a in range(enc.n):
+        for sl in enc.scn.agent_slots[a]:
+            (m, o), (m2, o2) = _zmode(v, a, sl), _zmode(w, a, sl)
+            ok = _or(z3.And(m == x[0], o == x[1], m2 == y[0], o2 == y[1]) for x, y in LEGAL)
+            bad.append(z3.Not(ok))
+    return _or(bad)
+
+
+# ============================================================================ promises_kept
+def kept_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | None:
+    """promises_kept: a promising goal completes no later than each promise's valid-at, with
+    the promised literal in effect at completion."""
+    if st.name != "complete_goal" or not scn.options.use_promises:
+        return None
+    g = s.agents[st.agent].goal
+    slot = scn.slots[g.slot]
+    facts = view(scn, s, st.agent)
+    for t in slot.promises:
+        valid = promise_anchor(scn, g) + t.offset
+        holds_now = (t.atom in facts) != t.negated
+        if s.now > valid or not holds_now:
+            lit = f"{'not ' if t.negated else ''}({t.atom[0]} {' '.join(t.atom[1])})"
+            why = "late" if s.now > valid else "not in effect"
+            return f"{slot.name}@{scn.agents[st.agent]} completed at t={s.now}: promise {lit}@{valid} {why}"
+    return None
+
+
+def kept_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
+    if not enc.scn.options.use_promises:
+        return z3.BoolVal(False)
+    v, sel = enc.sv(i), enc.sel(i)
+    bad = []
+    for a in range(enc.n):
+        done = z3.And(sel.kind == STEP_KINDS.index("complete_goal"), sel.who == a)
+        val = enc.atom_value(v, a)
+        for sl in enc.scn.agent_slots[a]:
+            for t in enc.scn.slots[sl].promises:
+                valid = enc.anchor(v, a) + t.offset
+                lit = val(t.atom)
+                lit = z3.Not(lit) if t.negated else lit
+                bad.append(z3.And(done, v.gslot[a] == sl, z3.Or(z3.UGT(v.now, valid), z3.Not(lit))))
+    return _or(bad)
+
+
+# ============================================================================ registry
+def _state_claim(name, conc, sym) -> Claim:
+    return Claim(name, "state", conc.__doc__ or "", conc, sym)
+
+
+CLAIMS: dict[str, list[Claim]] = {
+    "deadlock_freedom": [_state_claim("deadlock_freedom", deadlock_concrete, deadlock_symbolic)],
+    "promise_graph_acyclic": [_state_claim("promise_graph_acyclic", acyclic_concrete, acyclic_symbolic)],
+    "timeout_soundness": [_state_claim("timeout_soundness", timeout_state_concrete, timeout_state_symbolic),
+                          Claim("timeout_soundness", "step", timeout_step_concrete.__doc__ or "",
+                                timeout_step_concrete, timeout_step_symbolic)],
+    "resources_held_exclusively": [_state_claim("resources_held_exclusively", exclusive_concrete, exclusive_symbolic)],
+    "lifecycle_legal": [Claim("lifecycle_legal", "step", lifecycle_concrete.__doc__ or "",
+                              lifecycle_concrete, lifecycle_symbolic)],
+    "promises_kept": [Claim("promises_kept", "step", kept_concrete.__doc__ or "", kept_concrete, kept_symbolic)],
+}
+PROPERTIES: tuple[str, ...] = tuple(CLAIMS)
+
+
+def check_run(scn: Scenario, states: list[State], steps: list[Step],
+              names: tuple[str, ...] = PROPERTIES) -> dict[str, tuple[int, str] | None]:
+    """Evaluate the concrete checks on a path; per property the first (index, message)."""
+    out: dict[str, tuple[int, str] | None] = {n: None for n in names}
+    for name in names:
+        for claim in CLAIMS[name]:
+            for i, s in enumerate(states):
+                if out[name] is not None and out[name][0] <= i:
+                    break
+                msg = (claim.concrete(scn, s) if claim.kind == "state"
+                       else (claim.concrete(scn, s, steps[i], states[i + 1]) if i < len(steps) else None))
+                if msg:
+                    out[name] = (i, msg) if out[name] is None or i < out[name][0] else out[name]
+                    break
+    return out
+
+
+__all__ = ["CLAIMS", "PROPERTIES", "Claim", "check_run", "wait_for_graph", "legal_pairs", "LEGAL"]
