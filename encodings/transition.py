@@ -316,7 +316,7 @@ class Encoding:
         return z3.And(z3.Not(v.ended), z3_holds(self.scn.end_condition, self.atom_value(v, None)))
 
     def guard_stall_agent(self, v: StateVars, a: int) -> z3.BoolRef:
-        return z3.And(self.live(v, a), z3.BoolVal(self.scn.spec.agents[a].may_stall))
+        return z3.And(self.goal_in(v, a, Mode.DISPATCHED), z3.BoolVal(self.scn.spec.agents[a].may_stall))
 
     def any_enabled(self, v: StateVars, kind: str, a: int | None) -> z3.BoolRef:
         """Some choice of `kind` (by agent `a`) is enabled: built from the step's own guard."""

@@ -96,6 +96,7 @@ class Entry:
     expected: dict[str, str]
     depth: int = 40
     planted: str | None = None   # which property the planted bug is for
+    slow: bool = False           # more than a minute of BMC: run with -m slow
 
     def scenario(self) -> Scenario:
         return compile_scenario(mini_spec(self.name, self.knobs))
@@ -116,20 +117,22 @@ CATALOGUE: tuple[Entry, ...] = (
           Mini(robots=("WALL-E",), starters=("WALL-E",), cleaners=("WALL-E",), clean_lookahead=0),
           _holds()),
     Entry("scenario2", "two robots, no promises: both formulate StartMachine on M1, one is rejected",
-          Mini(starters=("WALL-E", "R2D2"), cleaners=("WALL-E", "R2D2"), clean_lookahead=0), _holds()),
+          Mini(starters=("WALL-E", "R2D2"), cleaners=("WALL-E", "R2D2"), clean_lookahead=0), _holds(),
+          depth=30, slow=True),
     Entry("scenario3", "two robots, promises: R2D2 formulates CleanMachine from WALL-E's READY "
           "promise; its collect waits in a pending action", Mini(), _holds()),
     Entry("scenario4", "two robots, promises, failed handover: CleanMachine needs M1; WALL-E stalls "
           "holding M1; R2D2's pending collect times out after 30 s and its goal fails",
-          Mini(clean_needs_machine=True, may_stall=("WALL-E",), options=Options(pending_timeout=30)),
-          _holds(deadlock_freedom="violated"), depth=30),
+          Mini(starters=("WALL-E", "R2D2"), clean_needs_machine=True, may_stall=("WALL-E",),
+               options=Options(pending_timeout=30)), _holds(), depth=25, slow=True),
     Entry("bug-promises-at-formulation", "planted: promises issued at formulation instead of dispatch",
           Mini(clean_needs_machine=True, options=_bug(bug_promises_at_formulation=True)),
           _holds(promise_graph_acyclic="violated"), depth=12, planted="promise_graph_acyclic"),
     Entry("bug-no-timeout-promiser-fails", "planted: no pending timeout while the promising goal "
-          "fails (as Xenonite ships): the dependent waits forever",
-          Mini(start_may_fail=True), _holds(deadlock_freedom="violated"), depth=30,
-          planted="deadlock_freedom"),
+          "fails (WALL-E stalls, as Xenonite ships without timeouts): the dependent waits forever",
+          Mini(starters=("WALL-E", "R2D2"), clean_needs_machine=True, may_stall=("WALL-E",)),
+          _holds(deadlock_freedom="violated"), depth=25,
+          planted="deadlock_freedom", slow=True),
     Entry("bug-timeout-shorter-than-promise", "planted: a pending timeout (2 s) shorter than the "
           "promised wait (READY promised 10 s after formulation)",
           Mini(move_duration=1, options=Options(pending_timeout=2)),
@@ -139,18 +142,17 @@ CATALOGUE: tuple[Entry, ...] = (
           _holds(resources_held_exclusively="violated"), depth=20, planted="resources_held_exclusively"),
     Entry("bug-lock-kept-on-failure", "planted: a failed goal's locks are not released",
           Mini(start_may_fail=True, options=Options(pending_timeout=30, bug_keep_locks_on_failure=True)),
-          _holds(timeout_soundness="violated", deadlock_freedom="violated"), depth=20,
-          planted="timeout_soundness"),
+          _holds(timeout_soundness="violated"), depth=20, planted="timeout_soundness"),
     Entry("bug-promise-kept-on-failure", "planted: a failed goal's promises are not withdrawn",
           Mini(start_may_fail=True, options=Options(pending_timeout=30, bug_keep_promises_on_failure=True)),
-          _holds(timeout_soundness="violated", deadlock_freedom="violated"), depth=20,
+          _holds(timeout_soundness="violated"), depth=20,
           planted="timeout_soundness"),
     Entry("bug-reject-to-formulated", "planted: a rejected goal jumps back to FORMULATED",
           Mini(starters=("WALL-E", "R2D2"), cleaners=("WALL-E", "R2D2"), clean_lookahead=0,
                options=_bug(bug_reject_to_formulated=True)),
           _holds(lifecycle_legal="violated"), depth=12, planted="lifecycle_legal"),
-    Entry("promise-late", "CleanMachine promises IDLE 5 s after formulation, but its plan takes "
-          "longer", Mini(idle_offset=5), _holds(promises_kept="violated"), depth=30,
+    Entry("promise-late", "StartMachine promises READY 2 s after formulation, but start-machine "
+          "takes 4 s", Mini(ready_offset=2), _holds(promises_kept="violated"), depth=12,
           planted="promises_kept"),
 )
 

@@ -187,7 +187,9 @@ def commit(scn: Scenario, s: State, a: int, slot_index: int,
     """FORMULATED → SELECTED → EXPANDED → COMMITTED (or SELECTED → FINISHED FAILED when there
     is no plan: `fail_planning`).  Plans come from the plan library, or from `expander`."""
     slot = scn.slots[slot_index]
-    sat = slot_promised(scn, s, a, slot).sat
+    promised = slot_promised(scn, s, a, slot)
+    sat = promised.sat
+    promised_from = -1 if sat or promised.from_ is None else promised.from_
     refs = _from_refs(scn, s, a, slot)
     delayed = delayed_resources(scn, s, a, refs, slot)
     plan: tuple = ()
@@ -200,7 +202,7 @@ def commit(scn: Scenario, s: State, a: int, slot_index: int,
         plan = found or ()
     mode, outcome = (Mode.COMMITTED, Outcome.UNKNOWN) if ok else (Mode.FINISHED, Outcome.FAILED)
     burst = s.agents[a].burst_at if s.agents[a].burst_at >= 0 else s.now
-    return Goal(slot_index, mode, outcome, burst, -1, refs, not sat,
+    return Goal(slot_index, mode, outcome, burst, -1, refs, not sat, promised_from,
                 required_resources(scn, slot, delayed), frozenset(), delayed, variant, 0,
                 False, -1, -1, plan)
 
@@ -320,7 +322,10 @@ def can_end_scenario(scn: Scenario, s: State) -> bool:
 
 
 def can_stall_agent(scn: Scenario, s: State, a: int) -> bool:
-    return _live(s, a) and scn.spec.agents[a].may_stall
+    """Failure injection: a robot that may stall breaks down while executing a goal."""
+    g = s.agents[a].goal
+    return (_live(s, a) and scn.spec.agents[a].may_stall and g is not None
+            and g.mode == Mode.DISPATCHED)
 
 
 def next_event(scn: Scenario, s: State) -> int | None:

@@ -45,12 +45,30 @@ def weighted_chooser(rng: random.Random) -> Chooser:
     return choose
 
 
+EFFECTS_FIRST = ("finish_action", "fail_action", "complete_goal", "retract_goal", "end_scenario")
+
+
+def effects_first_chooser(rng: random.Random) -> Chooser:
+    """Within one second, actions that end apply their effects (and their goals finish)
+    before other agents react: the executor's timers fire at the start of the loop.  Model
+    checking explores every order; this scheduler is for measuring makespans."""
+    weighted = weighted_chooser(rng)
+
+    def choose(steps: list[Step]) -> Step:
+        first = [st for st in steps if st.name in EFFECTS_FIRST]
+        return weighted(first or steps)
+    return choose
+
+
 def simulate(scn: Scenario, seed: int = 0, *, max_steps: int = 200_000,
              time_bound: int | None = None, chooser: Chooser | None = None,
              stepper: Callable[[Scenario, State, Step], State] = apply_step,
-             start: State | None = None) -> Run:
-    """Run until the scenario ends, deadlocks, or a bound is hit."""
-    choose = chooser or weighted_chooser(random.Random(seed))
+             start: State | None = None, scheduler: str = "random") -> Run:
+    """Run until the scenario ends, deadlocks, or a bound is hit.  `scheduler` is "random"
+    (uniform over enabled steps) or "effects-first"."""
+    rng = random.Random(seed)
+    choose = chooser or (effects_first_chooser(rng) if scheduler == "effects-first"
+                         else weighted_chooser(rng))
     bound = scn.spec.horizon if time_bound is None else time_bound
     s = start if start is not None else initial_state(scn)
     run = Run(scn, [s], [])

@@ -59,6 +59,7 @@ class Goal:
     dispatched_at: int
     from_goals: frozenset[GoalRef]
     promise_based: bool
+    promised_from: int      # From of the precondition at commit (-1: none / satisfied)
     required: frozenset[str]
     acquired: frozenset[str]
     delayed: frozenset[str]

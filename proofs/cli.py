@@ -1,0 +1,284 @@
+"""The `promisecheck` command line: simulate, check, replay, formula, pddl.
+
+Exit codes of `check`: 0 every property holds up to the depth, 1 a property is violated,
+2 unknown, 3 bad input.  Errors are one line naming the file, the line and what was expected.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+from promisecheck.model.errors import InputError, PromisecheckError
+from promisecheck.model.scenario import Options, Scenario
+
+EXIT_OK, EXIT_VIOLATED, EXIT_UNKNOWN, EXIT_INPUT = 0, 1, 2, 3
+
+
+def _scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
+    """xenonite (with --configuration/--robots/--containers) or a catalogue entry."""
+    from dataclasses import replace
+    from promisecheck.model.catalogue import entry
+    from promisecheck.model.xenonite import xenonite, xenonite_spec
+    from promisecheck.model.scenario import compile_scenario
+    if args.scenario == "xenonite":
+        spec = xenonite_spec(args.configuration, args.robots, args.containers, promises)
+        opts = spec.options
+    else:
+        spec = entry(args.scenario).scenario().spec
+        opts = spec.options
+    timeout = getattr(args, "pending_timeout", None)
+    if getattr(args, "no_timeouts", False):
+        opts = replace(opts, pending_timeout=None)
+    elif timeout is not None:
+        if timeout < 0:
+            raise InputError(f"--pending-timeout must be >= 0 seconds, got {timeout}", source="command line")
+        opts = replace(opts, pending_timeout=timeout)
+    if getattr(args, "semantics", None):
+        opts = replace(opts, semantics=args.semantics)
+    return compile_scenario(replace(spec, options=opts))
+
+
+def _add_scenario_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="xenonite, or a catalogue scenario (promisecheck catalogue)")
+    p.add_argument("--configuration", default="apr2022", choices=("apr2022", "dec2021"))
+    p.add_argument("--robots", type=int, default=3)
+    p.add_argument("--containers", type=int, default=5)
+    p.add_argument("--semantics", choices=("cx", "paper"), default=None,
+                   help="named semantics (default: cx, what the CX code does)")
+
+
+# ------------------------------------------------------------------------------------ simulate
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from promisecheck.model.simulate import simulate, summary
+    from promisecheck.model.timeline import draw_timeline
+    expander, record = None, []
+    if args.planner:
+        from functools import partial
+        from promisecheck.model.executive import apply_step
+        from promisecheck.model.planning import make_expander
+        expander = make_expander(args.planner, timeout=args.planner_timeout, record=record)
+        stepper = partial(apply_step, expander=expander)
+    else:
+        from promisecheck.model.executive import apply_step as stepper
+    results = {}
+    runs = {}
+    for label, promises in (("with_promises", True), ("without_promises", False)):
+        if args.scenario != "xenonite" and not promises:
+            continue
+        scn = _scenario(args, promises)
+        t0 = time.monotonic()
+        run = simulate(scn, args.seed, stepper=stepper, scheduler=args.scheduler)
+        res = summary(run)
+        res["seconds"] = round(time.monotonic() - t0, 2)
+        results[label], runs[label] = res, run
+    if "without_promises" in results:
+        a, b = results["with_promises"]["makespan"], results["without_promises"]["makespan"]
+        results["ratio_with_over_without"] = round(a / b, 4) if a and b else None
+    if record:
+        secs = sorted(r["seconds"] for r in record)
+        results["planning"] = {"calls": len(secs), "median_s": secs[len(secs) // 2],
+                               "max_s": secs[-1], "planner": args.planner}
+    if args.timeline:
+        base = Path(args.timeline)
+        for label, run in runs.items():
+            path = base if label == "with_promises" else base.with_name(base.stem + "-without-promises.png")
+            draw_timeline(run, path)
+            results[label]["timeline"] = str(path)
+    if args.json:
+        print(json.dumps(results, indent=1))
+    else:
+        for label in ("with_promises", "without_promises"):
+            if label in results:
+                r = results[label]
+                print(f"{label.replace('_', ' '):<17} makespan {r['makespan']} s  ({r['status']}, "
+                      f"{r['goals']} goals, {r['promise_based']} from promises, {r['steps']} steps)")
+        if results.get("ratio_with_over_without"):
+            print(f"ratio with/without: {results['ratio_with_over_without']}")
+        if "planning" in results:
+            p = results["planning"]
+            print(f"planning ({p['planner']}): {p['calls']} calls, median {p['median_s']:.3f} s, max {p['max_s']:.3f} s")
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------ check
+def cmd_check(args: argparse.Namespace) -> int:
+    from promisecheck.proofs.bmc import HOLDS_TO_DEPTH, UNKNOWN, VIOLATED, bmc
+    from promisecheck.proofs.trace import format_trace, to_itf, write_itf
+    from promisecheck.properties.claims import PROPERTIES, wait_for_graph
+    props = tuple(args.property) if args.property else PROPERTIES
+    for p in props:
+        if p not in PROPERTIES:
+            raise InputError(f"unknown property '{p}'; expected one of {', '.join(PROPERTIES)}",
+                             source="command line")
+    if args.depth < 0:
+        raise InputError(f"--depth must be >= 0, got {args.depth}", source="command line")
+    scn = _scenario(args)
+
+    def progress(pr) -> None:
+        print(f"depth {pr.depth:>3}  {pr.seconds:7.1f} s  open: {', '.join(pr.open) or '-'}",
+              file=sys.stderr, flush=True)
+    verdicts = bmc(scn, props, args.depth, args.budget, progress)
+    print(f"\n{scn.name}  (semantics {scn.options.semantics}, pending timeout "
+          f"{scn.options.pending_timeout if scn.options.pending_timeout is not None else 'none'})")
+    for p in props:
+        print(f"  {p:<28} {verdicts[p].describe()}")
+    code = EXIT_OK
+    if any(v.status == UNKNOWN for v in verdicts.values()):
+        code = EXIT_UNKNOWN
+    violated = [v for v in verdicts.values() if v.status == VIOLATED]
+    if violated:
+        code = EXIT_VIOLATED
+        v = violated[0]
+        cx = v.trace
+        print("\ncounterexample (replayed on the executive):")
+        print(format_trace(scn, cx.states, cx.steps, f"{v.property}: {v.reason}"))
+        g = wait_for_graph(scn, cx.states[-1])
+        if g.number_of_edges():
+            print("wait-for edges in the last state: " + "; ".join(
+                f"{g.nodes[a]['label']} → {g.nodes[b]['label']} ({d['why']})" for a, b, d in g.edges(data=True)))
+        if args.trace:
+            doc = to_itf(scn, cx.states, cx.steps, f"{v.property}: {v.reason}", _scenario_args(args))
+            print(f"trace written to {write_itf(args.trace, doc)}")
+        if args.timeline:
+            from promisecheck.model.simulate import Run
+            from promisecheck.model.timeline import draw_timeline
+            run = Run(scn, cx.states, cx.steps, status=f"violates {v.property}")
+            print(f"timeline written to {draw_timeline(run, args.timeline)}")
+    return code
+
+
+def _scenario_args(args: argparse.Namespace) -> dict:
+    return {k: getattr(args, k, None) for k in ("scenario", "configuration", "robots", "containers",
+                                                 "semantics", "pending_timeout", "no_timeouts")}
+
+
+# ------------------------------------------------------------------------------------ replay
+def cmd_replay(args: argparse.Namespace) -> int:
+    from promisecheck.proofs.trace import format_trace, read_itf, replay, step_from_itf
+    doc = read_itf(args.file)
+    sa = doc["#meta"].get("scenario_args") or {}
+    ns = argparse.Namespace(scenario=sa.get("scenario") or "xenonite",
+                            configuration=sa.get("configuration") or "apr2022",
+                            robots=sa.get("robots") or 3, containers=sa.get("containers") or 5,
+                            semantics=sa.get("semantics"), pending_timeout=sa.get("pending_timeout"),
+                            no_timeouts=sa.get("no_timeouts"))
+    scn = _scenario(ns)
+    states = doc["states"]
+    steps = [step_from_itf(scn, st["action_taken"], f"{args.file}: state {i}")
+             for i, st in enumerate(states[1:], start=1)]
+    rep = replay(scn, steps, states)
+    print(format_trace(scn, rep.states, rep.steps, doc["#meta"].get("violation")))
+    if rep.mismatch:
+        print(f"REPLAY FAILED: {rep.mismatch}", file=sys.stderr)
+        return EXIT_UNKNOWN
+    print("replayed: every state matches the trace")
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------ formula, pddl
+def cmd_formula(args: argparse.Namespace) -> int:
+    from promisecheck.model.formula_cli import answer_text
+    if args.file:
+        try:
+            text, src = Path(args.file).read_text(), args.file
+        except OSError as exc:
+            raise InputError(f"cannot read: {exc.strerror}", source=args.file) from None
+    else:
+        text, src = sys.stdin.read(), "<stdin>"
+    print(answer_text(text, source=src))
+    return EXIT_OK
+
+
+def cmd_pddl(args: argparse.Namespace) -> int:
+    from promisecheck.model.planning import write_pddl
+    from promisecheck.model.simulate import simulate
+    scn = _scenario(args)
+    if args.agent not in scn.agents:
+        raise InputError(f"unknown agent '{args.agent}'; expected one of {', '.join(scn.agents)}",
+                         source="command line")
+    a = scn.agents.index(args.agent)
+    names = {scn.slots[i].name: i for i in scn.agent_slots[a]}
+    if args.goal not in names:
+        raise InputError(f"unknown goal '{args.goal}' for {args.agent}; e.g. {', '.join(list(names)[:4])}",
+                         source="command line")
+    run = simulate(scn, args.seed, time_bound=args.at)
+    state = next((s for s in run.states if s.now >= args.at), run.final)
+    dom, prob = write_pddl(scn, state, a, names[args.goal], args.out, overwrite=args.force)
+    print(f"domain:  {dom}\nproblem: {prob}  (state of a seeded run at t={state.now})")
+    return EXIT_OK
+
+
+def cmd_catalogue(args: argparse.Namespace) -> int:
+    from promisecheck.model.catalogue import CATALOGUE
+    for e in CATALOGUE:
+        bad = [p for p, v in e.expected.items() if v == "violated"]
+        print(f"{e.name:<34} depth {e.depth:>3}  expected violated: {', '.join(bad) or '-'}\n"
+              f"{'':<36}{e.description}")
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------ main
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="promisecheck", description=__doc__.splitlines()[0])
+    sub = top.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("simulate", help="run a scenario with and without promises")
+    _add_scenario_args(p)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--scheduler", choices=("effects-first", "random"), default="effects-first")
+    p.add_argument("--planner", default=None, help="expand goals with a planner (kairos, aries, tamer)")
+    p.add_argument("--planner-timeout", type=float, default=20.0)
+    p.add_argument("--timeline", default=None, help="draw the runs to FILE.png")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_simulate)
+    p = sub.add_parser("check", help="bounded model checking of the properties")
+    _add_scenario_args(p)
+    p.add_argument("--property", action="append", default=[])
+    p.add_argument("--depth", type=int, default=30)
+    p.add_argument("--budget", type=float, default=None, help="time budget in seconds")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--pending-timeout", type=int, default=None)
+    g.add_argument("--no-timeouts", action="store_true")
+    p.add_argument("--trace", default=None, help="write the counterexample as ITF JSON")
+    p.add_argument("--timeline", default=None, help="draw the counterexample to FILE.png")
+    p.set_defaults(func=cmd_check)
+    p = sub.add_parser("replay", help="replay an ITF trace on the executive")
+    p.add_argument("file")
+    p.set_defaults(func=cmd_replay)
+    p = sub.add_parser("formula", help="From/Until of a formula: one JSON object on stdin")
+    p.add_argument("file", nargs="?")
+    p.set_defaults(func=cmd_formula)
+    p = sub.add_parser("pddl", help="write the planning problem of a goal with promises as TILs")
+    _add_scenario_args(p)
+    p.add_argument("--agent", required=True)
+    p.add_argument("--goal", required=True)
+    p.add_argument("--at", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=".")
+    p.add_argument("--force", action="store_true", help="overwrite existing files")
+    p.set_defaults(func=cmd_pddl)
+    p = sub.add_parser("catalogue", help="list the named scenarios and expected verdicts")
+    p.set_defaults(func=cmd_catalogue)
+    return top
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"promisecheck: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except PromisecheckError as exc:
+        print(f"promisecheck: {exc}", file=sys.stderr)
+        return EXIT_UNKNOWN
+    except KeyboardInterrupt:
+        print("promisecheck: interrupted", file=sys.stderr)
+        return EXIT_UNKNOWN
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,73 @@
+"""The executive and the encoding are the same system.
+
+One-step agreement: from reachable executive states, the labelled successors z3 enumerates
+from the transition relation equal the executive's successors (labels and next states), for
+every step kind including advance_time.  Trace inclusion: every simulated run is a path of the
+encoding.  Hypothesis drives the random walks that pick the states.
+"""
+from __future__ import annotations
+
+import random
+
+import pytest
+import z3
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from promisecheck.encodings.agree import z3_successors
+from promisecheck.encodings.layout import decode_state, encode_state, state_equals
+from promisecheck.encodings.transition import Encoding
+from promisecheck.model.catalogue import CATALOGUE, entry
+from promisecheck.model.executive import initial_state, successors
+from promisecheck.model.simulate import simulate
+
+SMALL = [e.name for e in CATALOGUE]
+_ENC: dict[str, Encoding] = {}
+
+
+def _enc(name: str) -> Encoding:
+    if name not in _ENC:
+        _ENC[name] = Encoding(entry(name).scenario())
+    return _ENC[name]
+
+
+def _walk(enc: Encoding, seed: int, length: int):
+    run = simulate(enc.scn, seed, max_steps=length, scheduler="random")
+    return run
+
+
+def test_encode_decode_roundtrip_on_simulated_states() -> None:
+    enc = _enc("scenario3")
+    run = _walk(enc, 1, 60)
+    for s in run.states:
+        assert decode_state(enc.lay, encode_state(enc.lay, s)) == s
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(name=st.sampled_from(SMALL), seed=st.integers(0, 10_000), length=st.integers(0, 40))
+def test_one_step_agreement(name: str, seed: int, length: int) -> None:
+    enc = _enc(name)
+    s = _walk(enc, seed, length).final
+    got = z3_successors(enc, s)
+    want = set(successors(enc.scn, s))
+    assert got == want, (name, s.now, sorted(x.name for x, _ in got ^ want))
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(name=st.sampled_from(SMALL), seed=st.integers(0, 10_000))
+def test_simulated_runs_are_paths_of_the_encoding(name: str, seed: int) -> None:
+    enc = _enc(name)
+    run = _walk(enc, seed, 40)
+    solver = z3.Solver()
+    solver.add(enc.init(enc.sv(0)))
+    for i, (step, s2) in enumerate(zip(run.steps, run.states[1:])):
+        solver.add(enc.transition(i), enc.step_equals(i, step), state_equals(enc.sv(i + 1), encode_state(enc.lay, s2)))
+    assert solver.check() == z3.sat, (name, seed, len(run.steps))
+
+
+def test_xenonite_small_states_agree() -> None:
+    """Xenonite itself (2 robots, 1 container): sampled states of one run."""
+    from promisecheck.model.xenonite import xenonite
+    enc = Encoding(xenonite(robots=2, containers=1))
+    run = simulate(enc.scn, 3, max_steps=120)
+    for s in run.states[::20]:
+        assert z3_successors(enc, s) == set(successors(enc.scn, s)), s.now
