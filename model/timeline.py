@@ -39,6 +39,9 @@ def draw_timeline(run: Run, path: str | Path, title: str | None = None,
     known: dict[str, str] = {}
     for iv in goal_intervals(run):
         y = rows.index(iv.agent)
+        if iv.dispatched is None:   # rejected or failed before dispatch: a tick, no label
+            ax.plot([iv.formulated], [y + 0.3], marker="v", markersize=2.5, color="#999999")
+            continue
         start = iv.dispatched if iv.dispatched is not None else iv.finished or end
         stop = iv.finished if iv.finished is not None else end
         colour = _colour(iv.family, known)
