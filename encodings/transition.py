@@ -14,6 +14,7 @@ from typing import Callable, Iterable, Mapping
 import z3
 
 from promisecheck.encodings.formula_z3 import ZPromise, z3_formulable, z3_promised_times
+from promisecheck.encodings.formula_z3 import _all as _and, _any as _or  # one definition
 from promisecheck.encodings.layout import (
     NO_PLAN, NONE_TIME, TIME_BITS, Layout, StateVars, Unsupported, _atom_name, encode_state,
 )
@@ -24,16 +25,6 @@ from promisecheck.model.state import Mode, Outcome, Phase, Step
 
 STEP_KINDS: tuple[str, ...] = PROGRESS_STEPS + ("advance_time", "stall_agent")
 Updates = dict[str, z3.ExprRef]
-
-
-def _and(xs: Iterable[z3.BoolRef]) -> z3.BoolRef:
-    xs = list(xs)
-    return z3.BoolVal(True) if not xs else xs[0] if len(xs) == 1 else z3.And(xs)
-
-
-def _or(xs: Iterable[z3.BoolRef]) -> z3.BoolRef:
-    xs = list(xs)
-    return z3.BoolVal(False) if not xs else xs[0] if len(xs) == 1 else z3.Or(xs)
 
 
 def _bv(v: int, w: int = TIME_BITS) -> z3.BitVecRef:

@@ -12,6 +12,7 @@ from typing import Callable
 import networkx as nx
 import z3
 
+from promisecheck.encodings.formula_z3 import _all as _and, _any as _or  # one definition
 from promisecheck.encodings.layout import NONE_TIME
 from promisecheck.encodings.transition import STEP_KINDS, Encoding, z3_holds
 from promisecheck.model.executive import (
@@ -20,16 +21,6 @@ from promisecheck.model.executive import (
 from promisecheck.model.formula import holds
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import Mode, Outcome, Phase, State, Step
-
-
-def _or(xs) -> z3.BoolRef:
-    xs = list(xs)
-    return z3.BoolVal(False) if not xs else xs[0] if len(xs) == 1 else z3.Or(xs)
-
-
-def _and(xs) -> z3.BoolRef:
-    xs = list(xs)
-    return z3.BoolVal(True) if not xs else xs[0] if len(xs) == 1 else z3.And(xs)
 
 
 @dataclass(frozen=True)
