@@ -260,11 +260,7 @@ def base_of(token: str) -> str:
 # --------------------------------------------------------------------------------------------
 
 def _parse(text: str, spec: ScenarioSpec, what: str) -> Formula:
-    try:
-        return parse_formula(text, source=f"{spec.source} ({what})")
-    except InputError:
-        raise
-    return parse_formula(text)  # pragma: no cover
+    return parse_formula(text, source=f"{spec.source} ({what})")
 
 
 def _term(term: str, binding: Mapping[str, str], where: str) -> str:
