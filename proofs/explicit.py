@@ -1,0 +1,399 @@
+"""A second engine: explicit-state breadth-first search over the executive's successors.
+
+What it guarantees.  `check_explicit(scn, properties, depth)` visits every state reachable in
+at most `depth` steps (BFS from `initial_state` over `successors`, into a networkx graph) and
+evaluates each property's concrete check (properties/claims.py) on every reached state and on
+every labelled edge out of the states below the last level; depth k means exactly what it
+means for BMC (proofs/bmc.py): states 0..k, transitions 0..k-1.  It returns the same `Verdict`
+type and statuses as BMC: "violated" at the minimal depth, with a shortest-path counterexample
+that is replayed on the executive (proofs/trace.replay) before it is returned; "no
+counterexample up to depth"; "unknown" with the reason (state limit or time budget: the
+search is never silently truncated); and "proved" only when the search ran out of new states
+before `depth` (the whole reachable state space was visited) *and* the z3 encoding
+independently confirms the certificate: init ⇒ I, I ∧ T ⇒ I′ and I ⇒ P, where I is the
+disjunction of the visited states.  When the encoding cannot confirm it (scenario not
+encodable, too many states), the verdict stays "no counterexample up to depth".
+
+`bmc_reachable_counts` counts the same states on the encoding side (blocking-clause
+enumeration of the state vector after exactly k transitions), so the two engines can be
+compared state for state on tiny scenarios.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterator
+
+import networkx as nx
+import z3
+
+from promisecheck.encodings.formula_z3 import _any as _or  # one definition of the z3 helpers
+from promisecheck.encodings.layout import Unsupported, decode_state, encode_state, model_values, state_equals
+from promisecheck.encodings.transition import Encoding
+from promisecheck.model.errors import InputError, PromisecheckError
+from promisecheck.model.executive import initial_state, successors
+from promisecheck.model.scenario import Scenario
+from promisecheck.model.state import State, Step
+from promisecheck.properties.claims import CLAIMS, PROPERTIES, Claim
+from promisecheck.proofs.bmc import HOLDS_TO_DEPTH, PROVED, UNKNOWN, VIOLATED, Counterexample, Verdict
+from promisecheck.proofs.trace import replay
+
+EXPLORED_TO_DEPTH = "explored to depth"
+"""Exploration status: every state within `depth` steps was visited, and there may be more."""
+EXHAUSTED = "exhausted"
+"""Exploration status: a level came out empty, so every reachable state was visited."""
+STATE_LIMIT = "unknown: state limit"
+TIME_BUDGET = "unknown: time budget"
+
+DEFAULT_MAX_STATES = 200_000
+CERTIFY_MAX_STATES = 2_000
+
+
+class StateLimitExceeded(PromisecheckError):
+    """An enumeration found more states than its limit allows (it says where)."""
+
+
+@dataclass(frozen=True)
+class BfsProgress:
+    """One line per explored depth: the depth, states visited so far, seconds since start."""
+    depth: int
+    states: int
+    seconds: float
+
+
+@dataclass
+class Exploration:
+    """The result of `explore`.
+
+    `graph` has one node per visited State (attribute `depth`: the BFS level where it was
+    first reached) and an edge u → v for every state u below level `reached`, with the
+    attribute `steps`: every labelled Step from u to v (several steps may join the same pair).
+    `counts[k]` is the number of distinct states reachable in at most k steps and
+    `frontier[k]` the number first reached at exactly k, for k = 0..reached.  `status` is
+    EXPLORED_TO_DEPTH, EXHAUSTED (then `reached` = the requested depth and `diameter` is the
+    last level with new states), STATE_LIMIT or TIME_BUDGET (then `reached` is the last
+    level visited completely and `reason` says why)."""
+    scn: Scenario
+    init: State
+    graph: nx.DiGraph
+    depth: int
+    reached: int
+    status: str
+    counts: list[int] = field(default_factory=list)
+    frontier: list[int] = field(default_factory=list)
+    diameter: int | None = None
+    reason: str = ""
+    seconds: float = 0.0
+
+    def level(self, k: int) -> list[State]:
+        """The states first reached at depth k, in the order BFS found them."""
+        return [s for s, d in self.graph.nodes(data="depth") if d == k]
+
+    def reachable_in_exactly(self, k: int) -> set[State]:
+        """States at the end of some path of exactly k steps (k ≤ reached)."""
+        if k > self.reached:
+            raise ValueError(f"only {self.reached} levels were explored, asked for {k}")
+        layer = {self.init}
+        for _ in range(k):
+            layer = {v for u in layer for v in self.graph.successors(u)}
+        return layer
+
+
+# ============================================================================ exploration
+def explore(scn: Scenario, depth: int, *, max_states: int = DEFAULT_MAX_STATES,
+            budget: float | None = None, progress: Callable[[BfsProgress], None] | None = None
+            ) -> Exploration:
+    """Breadth-first search from the initial state, level by level, up to `depth` steps.
+
+    A level is added to the graph only when it was built completely: if it would take the
+    graph past `max_states` states, or the time budget runs out, the search stops with the
+    levels before it and says so in `status`."""
+    start = time.monotonic()
+    init = initial_state(scn)
+    graph = nx.DiGraph()
+    graph.add_node(init, depth=0)
+    exp = Exploration(scn, init, graph, depth, 0, EXPLORED_TO_DEPTH, [1], [1])
+    if max_states < 1:
+        raise InputError(f"max_states must be at least 1 (the initial state), got {max_states}",
+                         source="explore")
+    if progress:
+        progress(BfsProgress(0, 1, time.monotonic() - start))
+    front = [init]
+    for k in range(1, depth + 1):
+        built = _next_level(scn, graph, front, max_states, budget, start)
+        if isinstance(built, _Stop):
+            return _stopped(exp, built.status, f"{built.reason} while building depth {k}", start)
+        new, edges = built
+        _add_level(graph, new, edges, k)
+        exp.reached, front = k, new
+        exp.frontier.append(len(new))
+        exp.counts.append(graph.number_of_nodes())
+        if progress:
+            progress(BfsProgress(k, graph.number_of_nodes(), time.monotonic() - start))
+        if not new:
+            return _exhausted(exp, k, start)
+    exp.seconds = time.monotonic() - start
+    return exp
+
+
+@dataclass(frozen=True)
+class _Stop:
+    """Why a level could not be built: STATE_LIMIT or TIME_BUDGET, and the limit's value."""
+    status: str
+    reason: str
+
+
+def _next_level(scn: Scenario, graph: nx.DiGraph, front: list[State], max_states: int,
+                budget: float | None, start: float
+                ) -> tuple[list[State], dict[tuple[State, State], list[Step]]] | _Stop:
+    """The successors of `front` not yet in the graph, and every edge out of `front`; or
+    which limit stopped it."""
+    new: dict[State, None] = {}
+    edges: dict[tuple[State, State], list[Step]] = {}
+    for u in front:
+        if budget is not None and time.monotonic() - start > budget:
+            return _Stop(TIME_BUDGET, f"time budget of {budget:g} s ran out")
+        for step, v in successors(scn, u):
+            edges.setdefault((u, v), []).append(step)
+            if v not in graph and v not in new:
+                new[v] = None
+                if graph.number_of_nodes() + len(new) > max_states:
+                    return _Stop(STATE_LIMIT, f"state limit of {max_states} states exceeded")
+    return list(new), edges
+
+
+def _add_level(graph: nx.DiGraph, new: list[State],
+               edges: dict[tuple[State, State], list[Step]], k: int) -> None:
+    for v in new:
+        graph.add_node(v, depth=k)
+    for (u, v), steps in edges.items():
+        graph.add_edge(u, v, steps=tuple(steps))
+
+
+def _stopped(exp: Exploration, status: str, reason: str, start: float) -> Exploration:
+    exp.status, exp.reason, exp.seconds = status, reason, time.monotonic() - start
+    return exp
+
+
+def _exhausted(exp: Exploration, k: int, start: float) -> Exploration:
+    """Level k is empty: no state is first reached at k or later, so the counts stay put."""
+    exp.status, exp.diameter = EXHAUSTED, k - 1
+    exp.frontier += [0] * (exp.depth - k)
+    exp.counts += [exp.counts[-1]] * (exp.depth - k)
+    exp.reached = exp.depth
+    exp.reason = (f"all {exp.graph.number_of_nodes()} reachable states visited; "
+                  f"none is new after depth {k - 1}")
+    exp.seconds = time.monotonic() - start
+    return exp
+
+
+# ============================================================================ property checks
+@dataclass(frozen=True)
+class Violation:
+    """A violation found on the graph: at `depth`, in `state` or on the edge (state, step, after)."""
+    depth: int
+    message: str
+    state: State
+    step: Step | None = None
+    after: State | None = None
+
+
+def check_explicit(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, depth: int = 20, *,
+                   max_states: int = DEFAULT_MAX_STATES, budget: float | None = None,
+                   progress: Callable[[BfsProgress], None] | None = None,
+                   certify_max_states: int = CERTIFY_MAX_STATES) -> list[Verdict]:
+    """Check each property on every state and transition within `depth` steps (BMC's depth):
+    one Verdict per property, in the order given."""
+    exp = explore(scn, depth, max_states=max_states, budget=budget, progress=progress)
+    return verdicts_of(exp, properties, certify_max_states)
+
+
+def verdicts_of(exp: Exploration, properties: tuple[str, ...] = PROPERTIES,
+                certify_max_states: int = CERTIFY_MAX_STATES) -> list[Verdict]:
+    """The verdicts an exploration supports: violated (minimal depth, replayed trace), proved
+    (exhausted and certified), no counterexample up to its depth, or unknown (it stopped early)."""
+    hits = {name: first_violation(exp, name) for name in properties}
+    held = tuple(name for name, hit in hits.items() if hit is None)
+    certified = certify_closed(exp, held, certify_max_states) if exp.status == EXHAUSTED and held else {}
+    return [_violated(exp, name, hits[name]) if hits[name] is not None
+            else _not_violated(exp, name, certified.get(name, "")) for name in properties]
+
+
+def first_violation(exp: Exploration, name: str) -> Violation | None:
+    """The first violation of property `name` in BFS order, hence at the minimal depth: at
+    each depth k the step claims on edges into level k, then the state claims on level k."""
+    by_level: dict[int, list[State]] = {}
+    for s, d in exp.graph.nodes(data="depth"):
+        by_level.setdefault(d, []).append(s)
+    claims = CLAIMS[name]
+    for k in range(exp.reached + 1):
+        if k > 0:
+            for u in by_level.get(k - 1, []):
+                hit = _step_hit(exp, claims, u, k)
+                if hit:
+                    return hit
+        for s in by_level.get(k, []):
+            for c in claims:
+                msg = c.concrete(exp.scn, s) if c.kind == "state" else None
+                if msg:
+                    return Violation(k, msg, s)
+    return None
+
+
+def _step_hit(exp: Exploration, claims: list[Claim], u: State, k: int) -> Violation | None:
+    for v, data in exp.graph.adj[u].items():
+        for step in data["steps"]:
+            for c in claims:
+                msg = c.concrete(exp.scn, u, step, v) if c.kind == "step" else None
+                if msg:
+                    return Violation(k, msg, u, step, v)
+    return None
+
+
+def _violated(exp: Exploration, name: str, hit: Violation) -> Verdict:
+    """The shortest path to the violation, replayed on the executive and checked again."""
+    path = nx.shortest_path(exp.graph, exp.init, hit.state)
+    steps = [exp.graph.edges[u, v]["steps"][0] for u, v in zip(path, path[1:])]
+    if hit.step is not None:
+        steps.append(hit.step)
+    run = replay(exp.scn, steps)
+    want = path + ([hit.after] if hit.after is not None else [])
+    why = run.mismatch
+    if why is None and run.states != want:
+        why = "the replayed states differ from the explored path"
+    msg = None if why else _claim_message(exp.scn, name, run.states, run.steps, hit.step is not None)
+    if why is None and msg is None:
+        why = "the executive does not confirm the violation on the replayed trace"
+    if why is not None or len(steps) != hit.depth:
+        why = why or f"trace of {len(steps)} steps for a violation at depth {hit.depth}"
+        return Verdict(name, UNKNOWN, max(0, hit.depth - 1), f"counterexample rejected: {why}",
+                       seconds=exp.seconds)
+    return Verdict(name, VIOLATED, hit.depth, msg, Counterexample(name, run.steps, run.states, msg),
+                   seconds=exp.seconds)
+
+
+def _claim_message(scn: Scenario, name: str, states: list[State], steps: list[Step],
+                   on_step: bool) -> str | None:
+    """The property's concrete message at the end of a trace: on its last step, or its last state."""
+    for c in CLAIMS[name]:
+        if on_step and c.kind == "step":
+            msg = c.concrete(scn, states[-2], steps[-1], states[-1])
+        elif not on_step and c.kind == "state":
+            msg = c.concrete(scn, states[-1])
+        else:
+            msg = None
+        if msg:
+            return msg
+    return None
+
+
+def _not_violated(exp: Exploration, name: str, failed: str | None) -> Verdict:
+    """No violation within the explored levels; "proved" only with a certificate (failed is None)."""
+    if exp.status in (STATE_LIMIT, TIME_BUDGET):
+        return Verdict(name, UNKNOWN, exp.reached, exp.reason, seconds=exp.seconds)
+    if exp.status == EXHAUSTED:
+        if failed is None:
+            return Verdict(name, PROVED, exp.depth,
+                           f"{exp.reason}; closure and property confirmed by the encoding",
+                           seconds=exp.seconds)
+        return Verdict(name, HOLDS_TO_DEPTH, exp.depth, f"{exp.reason}, but not proved: {failed}",
+                       seconds=exp.seconds)
+    return Verdict(name, HOLDS_TO_DEPTH, exp.depth, seconds=exp.seconds)
+
+
+# ============================================================================ certificate
+def certify_closed(exp: Exploration, names: tuple[str, ...],
+                   max_states: int = CERTIFY_MAX_STATES) -> dict[str, str | None]:
+    """Re-check "proved" on the z3 encoding, independently of the executive.  With
+    I(v) = ∨ over the visited states s of (v = s), the certificate is that init ∧ ¬I(0) and
+    I(0) ∧ T(0) ∧ ¬I(1) are unsat (I holds initially and is closed under the transition
+    relation), and, per property, I(0) ∧ bad_state(0) and I(0) ∧ T(0) ∧ bad_step(0) are unsat.
+    Per property: None when all its queries are unsat, otherwise why not."""
+    n = exp.graph.number_of_nodes()
+    if n > max_states:
+        return dict.fromkeys(names, f"{n} states are too many to certify (limit {max_states})")
+    try:
+        enc = Encoding(exp.scn)
+    except Unsupported as exc:
+        return dict.fromkeys(names, f"the encoding does not cover this scenario ({exc})")
+    vals = [encode_state(enc.lay, s) for s in exp.graph.nodes]
+    inv0 = z3.Or([state_equals(enc.sv(0), x) for x in vals])
+    inv1 = z3.Or([state_equals(enc.sv(1), x) for x in vals])
+    states, steps = z3.Solver(), z3.Solver()
+    closed = _refuted("init ⇒ I", states, z3.And(enc.init(enc.sv(0)), z3.Not(inv0)))
+    states.add(inv0)
+    steps.add(inv0, enc.transition(0))
+    closed = closed or _refuted("I ∧ T ⇒ I′", steps, z3.Not(inv1))
+    out: dict[str, str | None] = {}
+    for name in names:
+        bad_state = [c.symbolic(enc, 0) for c in CLAIMS[name] if c.kind == "state"]
+        bad_step = [c.symbolic(enc, 0) for c in CLAIMS[name] if c.kind == "step"]
+        out[name] = (closed or _refuted("I ⇒ P (state claims)", states, _or(bad_state))
+                     or _refuted("I ∧ T ⇒ P (step claims)", steps, _or(bad_step)))
+    return out
+
+
+def _refuted(label: str, solver: z3.Solver, query: z3.BoolRef) -> str | None:
+    """None when `query` is unsat next to the solver's assertions, else what z3 said."""
+    with solver:
+        solver.add(query)
+        res = solver.check()
+        if res == z3.unsat:
+            return None
+        why = f": {solver.reason_unknown()}" if res == z3.unknown else ""
+    return f"{label} is not confirmed by z3 ({res}{why})"
+
+
+# ============================================================================ BMC-side counts
+def bmc_reachable_levels(scn: Scenario, depth: int, *, max_states: int = 5_000) -> list[set[State]]:
+    """For k = 0..depth, the distinct states at the end of some path of exactly k transitions
+    of the z3 encoding: all values of sv(k) under init ∧ T(0) ∧ … ∧ T(k-1), enumerated with a
+    blocking clause ¬(sv(k) = value) per value found.  Raises StateLimitExceeded when one
+    depth has more than `max_states` values (this is for tiny scenarios)."""
+    enc = Encoding(scn)
+    solver = z3.SolverFor("QF_BV")   # incremental QF_BV: 3x faster than z3.Solver() here
+    solver.add(enc.init(enc.sv(0)))
+    out: list[set[State]] = []
+    for k in range(depth + 1):
+        if k > 0:
+            solver.add(enc.transition(k - 1))
+        out.append(set(_enumerate_states(enc, solver, k, max_states)))
+    return out
+
+
+def _enumerate_states(enc: Encoding, solver: z3.Solver, k: int, max_states: int) -> Iterator[State]:
+    """Every value of sv(k); the blocking clauses are guarded by a literal of depth k, so
+    they bind only this depth's queries and the solver keeps what it learnt."""
+    level = z3.Bool(f"enumerate@{k}")
+    found = 0
+    while True:
+        res = solver.check(level)
+        if res == z3.unknown:
+            raise PromisecheckError(f"z3 returned unknown at depth {k}: {solver.reason_unknown()}")
+        if res == z3.unsat:
+            return
+        found += 1
+        if found > max_states:
+            raise StateLimitExceeded(f"more than {max_states} states after exactly {k} transitions")
+        vals = model_values(enc.sv(k), solver.model())
+        s = decode_state(enc.lay, vals)
+        if encode_state(enc.lay, s) != vals:
+            raise PromisecheckError(f"the encoding reaches a value of the state vector after {k} "
+                                    "transitions that encodes no executive state")
+        yield s
+        solver.add(z3.Implies(level, z3.Not(state_equals(enc.sv(k), vals))))
+
+
+def bmc_reachable_counts(scn: Scenario, depth: int, *, max_states: int = 5_000) -> list[int]:
+    """counts[k]: distinct states of the encoding reachable in at most k transitions."""
+    seen: set[State] = set()
+    counts = []
+    for layer in bmc_reachable_levels(scn, depth, max_states=max_states):
+        seen |= layer
+        counts.append(len(seen))
+    return counts
+
+
+__all__ = ["explore", "check_explicit", "verdicts_of", "Violation", "first_violation", "certify_closed", "bmc_reachable_levels",
+           "bmc_reachable_counts", "Exploration", "BfsProgress", "StateLimitExceeded",
+           "EXPLORED_TO_DEPTH", "EXHAUSTED", "STATE_LIMIT", "TIME_BUDGET"]

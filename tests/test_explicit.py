@@ -1,0 +1,236 @@
+"""The explicit-state engine (proofs/explicit.py) and BMC (proofs/bmc.py) are two views of one
+system: they reach the same states at every depth, give every property the same verdict at
+the same depth, and find violations at the same minimal depth.  The default profile runs
+small catalogue entries at small depths; `-m slow` runs the whole catalogue deeper.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from promisecheck.model.catalogue import CATALOGUE, Mini, entry, mini_spec
+from promisecheck.model.scenario import Scenario, compile_scenario
+from promisecheck.model.state import Step
+from promisecheck.properties.claims import PROPERTIES, check_run
+from promisecheck.proofs.bmc import HOLDS_TO_DEPTH, PROVED, UNKNOWN, VIOLATED, bmc
+from promisecheck.proofs.explicit import (
+    EXHAUSTED, EXPLORED_TO_DEPTH, STATE_LIMIT, TIME_BUDGET, BfsProgress, StateLimitExceeded,
+    bmc_reachable_counts, bmc_reachable_levels, certify_closed, check_explicit, explore,
+    first_violation, verdicts_of,
+)
+from promisecheck.proofs.trace import replay
+
+COUNT_ENTRIES = ("scenario1", "scenario3", "bug-take-delayed-resource",
+                 "bug-promises-at-formulation", "scenario4")
+COUNT_DEPTH = 6
+VERDICT_RUNS = (("scenario1", 8), ("scenario3", 8), ("bug-take-delayed-resource", 8),
+                ("bug-promises-at-formulation", 4), ("bug-reject-to-formulated", 5),
+                ("promise-late", 12))
+"""Default-profile (entry, depth) pairs: BMC on these takes 1-3 s each here."""
+SLOW_VERDICT_RUNS = tuple((e.name, e.depth) for e in CATALOGUE
+                          if (e.name, e.depth) not in VERDICT_RUNS)
+PLANTED = tuple(e.name for e in CATALOGUE if e.planted)
+
+
+def _scn(name: str) -> Scenario:
+    return entry(name).scenario()
+
+
+# ============================================================================ (a) counts
+def _assert_counts_agree(name: str, depth: int) -> None:
+    scn = _scn(name)
+    got = explore(scn, depth)
+    want = bmc_reachable_counts(scn, depth)
+    assert got.counts == want, (name, got.counts, want)
+    assert sum(got.frontier) == got.counts[-1], (got.frontier, got.counts)
+
+
+@pytest.mark.parametrize("name", COUNT_ENTRIES)
+def test_counts_per_depth_agree_with_bmc(name: str) -> None:
+    _assert_counts_agree(name, COUNT_DEPTH)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [e.name for e in CATALOGUE])
+def test_counts_per_depth_agree_with_bmc_deep(name: str) -> None:
+    _assert_counts_agree(name, 10)
+
+
+def test_states_after_exactly_k_steps_are_the_same_sets() -> None:
+    """Not only the numbers: the very states after exactly k transitions coincide."""
+    scn = _scn("bug-promises-at-formulation")
+    exp = explore(scn, COUNT_DEPTH)
+    for k, layer in enumerate(bmc_reachable_levels(scn, COUNT_DEPTH)):
+        got = exp.reachable_in_exactly(k)
+        assert got == layer, (k, len(got), len(layer))
+
+
+def test_bmc_enumeration_respects_its_limit() -> None:
+    with pytest.raises(StateLimitExceeded):
+        bmc_reachable_counts(_scn("scenario4"), 3, max_states=2)
+
+
+# ============================================================================ (b) verdicts
+def _agree(bmc_status: str, bfs_status: str) -> bool:
+    """Same status; or BFS proved what BMC could only bound (the space was exhausted)."""
+    return bmc_status == bfs_status or (bmc_status == HOLDS_TO_DEPTH and bfs_status == PROVED)
+
+
+def _assert_same_verdicts(name: str, depth: int) -> None:
+    scn = _scn(name)
+    want = bmc(scn, PROPERTIES, depth)
+    got = {v.property: v for v in check_explicit(scn, PROPERTIES, depth)}
+    for p in PROPERTIES:
+        b, x = want[p], got[p]
+        assert _agree(b.status, x.status), (name, p, b.describe(), x.describe())
+        if b.status != VIOLATED:
+            continue
+        lengths = (x.depth, b.depth, len(x.trace.steps), len(b.trace.steps))
+        assert len(set(lengths)) == 1, (name, p, lengths)
+        below = {v.property: v for v in check_explicit(scn, (p,), depth=x.depth - 1)}[p]
+        assert below.status != VIOLATED, (name, p, below.describe())
+
+
+@pytest.mark.parametrize(("name", "depth"), VERDICT_RUNS)
+def test_same_verdicts_as_bmc(name: str, depth: int) -> None:
+    _assert_same_verdicts(name, depth)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "depth"), SLOW_VERDICT_RUNS)
+def test_same_verdicts_as_bmc_whole_catalogue(name: str, depth: int) -> None:
+    _assert_same_verdicts(name, depth)
+
+
+def test_whole_catalogue_gets_its_expected_verdicts() -> None:
+    """Every engine runs the whole catalogue (STYLE.md): BFS is cheap enough for all of it."""
+    for e in CATALOGUE:
+        for v in check_explicit(e.scenario(), PROPERTIES, e.depth):
+            want = e.expected[v.property]
+            ok = v.status == VIOLATED if want == "violated" else v.status in (HOLDS_TO_DEPTH, PROVED)
+            assert ok, (e.name, v.property, want, v.describe())
+
+
+# ============================================================================ (c) exactly k
+def test_deadlock_at_depth_zero_is_found_at_depth_zero() -> None:
+    scn = compile_scenario(mini_spec("stuck0", Mini(starters=(), cleaners=())))
+    for depth in (0, 3):
+        v = check_explicit(scn, ("deadlock_freedom",), depth)[0]
+        assert v.status == VIOLATED and v.depth == 0, (depth, v.describe())
+        assert v.trace.steps == [], v.trace.steps
+
+
+def test_deadlock_after_k_steps_needs_exactly_depth_k() -> None:
+    """The deadlock-after-k system of test_bmc_exact_k.py: BFS finds it at BMC's k, not before."""
+    spec = mini_spec("stuck-k", Mini(robots=("WALL-E",), starters=("WALL-E",), cleaners=()))
+    scn = compile_scenario(replace(spec, end_condition="(machine-in-state M1 IDLE)"))
+    at0 = check_explicit(scn, ("deadlock_freedom",), 0)[0]
+    assert at0.status == HOLDS_TO_DEPTH and at0.depth == 0, at0.describe()
+    found = check_explicit(scn, ("deadlock_freedom",), 12)[0]
+    assert found.status == VIOLATED, found.describe()
+    k = found.depth
+    assert k >= 1 and len(found.trace.steps) == k, (len(found.trace.steps), k)
+    below = check_explicit(scn, ("deadlock_freedom",), k - 1)[0]
+    assert below.status == HOLDS_TO_DEPTH and below.depth == k - 1, (k, below.describe())
+    at1 = check_explicit(scn, ("deadlock_freedom",), 1)[0]
+    assert at1.status == (VIOLATED if k == 1 else HOLDS_TO_DEPTH), (k, at1.describe())
+    want = bmc(scn, ("deadlock_freedom",), 12)["deadlock_freedom"]
+    assert want.depth == k, (want.describe(), k)
+
+
+# ============================================================================ (d) planted bugs
+@pytest.mark.parametrize("name", PLANTED)
+def test_planted_bug_is_violated_under_bfs(name: str) -> None:
+    e = entry(name)
+    scn = e.scenario()
+    v = check_explicit(scn, (e.planted,), e.depth)[0]
+    assert v.status == VIOLATED, (name, v.describe())
+    run = replay(scn, v.trace.steps)
+    assert run.mismatch is None and run.states == v.trace.states, (name, run.mismatch)
+    states, steps = v.trace.states, v.trace.steps
+    assert check_run(scn, states, steps, (e.planted,))[e.planted] is not None, name
+    assert check_run(scn, states[:-1], steps[:-1], (e.planted,))[e.planted] is None, name
+
+
+# ============================================================================ engine honesty
+def test_state_limit_gives_unknown_never_holds() -> None:
+    scn = _scn("scenario3")
+    exp = explore(scn, 10, max_states=5)
+    assert exp.status == STATE_LIMIT and exp.reached < 10, (exp.status, exp.reached)
+    assert exp.counts[-1] <= 5 < explore(scn, exp.reached + 1).counts[-1], exp.counts
+    for v in check_explicit(scn, PROPERTIES, 10, max_states=5):
+        assert v.status == UNKNOWN and v.depth == exp.reached, v.describe()
+        assert "state limit" in v.reason, v.reason
+
+
+def test_violation_before_the_state_limit_is_still_reported() -> None:
+    scn = _scn("bug-promises-at-formulation")
+    full = {v.property: v for v in check_explicit(scn, PROPERTIES, 8)}
+    hit = full["promise_graph_acyclic"]
+    limit = explore(scn, hit.depth).counts[-1]
+    cut = {v.property: v for v in check_explicit(scn, PROPERTIES, 8, max_states=limit)}
+    assert cut["promise_graph_acyclic"].status == VIOLATED, cut["promise_graph_acyclic"].describe()
+    assert cut["promise_graph_acyclic"].depth == hit.depth, (cut["promise_graph_acyclic"].depth, hit.depth)
+    others = [v for p, v in cut.items() if full[p].status != VIOLATED]
+    assert others and all(v.status == UNKNOWN for v in others), [v.describe() for v in others]
+
+
+def test_time_budget_gives_unknown() -> None:
+    exp = explore(_scn("scenario4"), 10, budget=0.0)
+    assert exp.status == TIME_BUDGET and exp.reached == 0, (exp.status, exp.reached)
+    assert all(v.status == UNKNOWN for v in verdicts_of(exp)), exp.reason
+
+
+def test_progress_reports_every_depth() -> None:
+    seen: list[BfsProgress] = []
+    exp = explore(_scn("scenario4"), 6, progress=seen.append)
+    assert exp.status == EXPLORED_TO_DEPTH, exp.status
+    assert [p.depth for p in seen] == list(range(7)), [p.depth for p in seen]
+    assert [p.states for p in seen] == exp.counts, ([p.states for p in seen], exp.counts)
+
+
+def test_exhausted_state_space_is_proved_and_certified() -> None:
+    scn = _scn("scenario1")
+    exp = explore(scn, 40)
+    assert exp.status == EXHAUSTED and exp.diameter is not None and exp.diameter < 40, exp.status
+    assert exp.counts[exp.diameter:] == [exp.counts[-1]] * (41 - exp.diameter), exp.counts
+    assert explore(scn, exp.diameter).status == EXPLORED_TO_DEPTH
+    assert all(v.status == PROVED for v in verdicts_of(exp)), [v.describe() for v in verdicts_of(exp)]
+    assert certify_closed(exp, PROPERTIES) == dict.fromkeys(PROPERTIES), "certificate refused"
+
+
+def test_certificate_refuses_a_state_set_that_is_not_closed() -> None:
+    exp = explore(_scn("scenario1"), 40)
+    last = exp.level(exp.diameter)[0]
+    exp.graph.remove_node(last)
+    why = certify_closed(exp, ("deadlock_freedom",))["deadlock_freedom"]
+    assert why is not None and "I ∧ T ⇒ I′" in why, why
+    v = verdicts_of(exp, ("deadlock_freedom",))[0]
+    assert v.status == HOLDS_TO_DEPTH and "not proved" in v.reason, v.describe()
+
+
+def test_certificate_refuses_a_state_set_without_the_initial_state() -> None:
+    exp = explore(_scn("scenario1"), 40)
+    exp.graph.remove_node(exp.init)
+    why = certify_closed(exp, ("deadlock_freedom",))["deadlock_freedom"]
+    assert why is not None and "init ⇒ I" in why, why
+
+
+def test_certificate_refuses_a_violated_property() -> None:
+    exp = explore(_scn("bug-reject-to-formulated"), 12)
+    assert exp.status == EXHAUSTED, exp.status
+    why = certify_closed(exp, ("lifecycle_legal",))["lifecycle_legal"]
+    assert why is not None and "step claims" in why, why
+
+
+def test_counterexample_that_does_not_replay_is_rejected() -> None:
+    """Mislabel the first edge of the shortest path: replay must refuse the trace."""
+    exp = explore(_scn("bug-take-delayed-resource"), 8)
+    hit = first_violation(exp, "resources_held_exclusively")
+    assert hit is not None and hit.depth >= 1, hit
+    good = verdicts_of(exp, ("resources_held_exclusively",))[0]
+    first, second = good.trace.states[0], good.trace.states[1]
+    exp.graph.edges[first, second]["steps"] = (Step("finish_action", 0),)
+    v = verdicts_of(exp, ("resources_held_exclusively",))[0]
+    assert v.status == UNKNOWN and "counterexample rejected" in v.reason, v.describe()
