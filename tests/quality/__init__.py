@@ -1,0 +1,1 @@
+"""Quality tier: planted bugs (mutants) that the cross-checks must catch (STYLE.md)."""
