@@ -57,6 +57,26 @@ def test_counts_per_depth_agree_with_bmc_deep(name: str) -> None:
     _assert_counts_agree(name, 10)
 
 
+def _stuck0() -> Scenario:
+    """Deadlocked in its initial state: nobody can formulate anything (test_bmc_exact_k.py)."""
+    return compile_scenario(mini_spec("stuck0", Mini(starters=(), cleaners=())))
+
+
+def _stuck_k() -> Scenario:
+    """One robot starts the machine, nobody can clean it, the end condition never holds."""
+    spec = mini_spec("stuck-k", Mini(robots=("WALL-E",), starters=("WALL-E",), cleaners=()))
+    return compile_scenario(replace(spec, end_condition="(machine-in-state M1 IDLE)"))
+
+
+@pytest.mark.parametrize("make", (_stuck0, _stuck_k), ids=("stuck0", "stuck-k"))
+def test_counts_agree_on_systems_with_dead_ends(make) -> None:
+    """A state without successors is counted at its depth: an unrolling of one transition
+    too many (the pysmt tutorial's bug, STYLE.md) would lose it."""
+    scn = make()
+    got, want = explore(scn, 10).counts, bmc_reachable_counts(scn, 10)
+    assert got == want, (got, want)
+
+
 def test_states_after_exactly_k_steps_are_the_same_sets() -> None:
     """Not only the numbers: the very states after exactly k transitions coincide."""
     scn = _scn("bug-promises-at-formulation")
@@ -114,7 +134,7 @@ def test_whole_catalogue_gets_its_expected_verdicts() -> None:
 
 # ============================================================================ (c) exactly k
 def test_deadlock_at_depth_zero_is_found_at_depth_zero() -> None:
-    scn = compile_scenario(mini_spec("stuck0", Mini(starters=(), cleaners=())))
+    scn = _stuck0()
     for depth in (0, 3):
         v = check_explicit(scn, ("deadlock_freedom",), depth)[0]
         assert v.status == VIOLATED and v.depth == 0, (depth, v.describe())
@@ -123,8 +143,7 @@ def test_deadlock_at_depth_zero_is_found_at_depth_zero() -> None:
 
 def test_deadlock_after_k_steps_needs_exactly_depth_k() -> None:
     """The deadlock-after-k system of test_bmc_exact_k.py: BFS finds it at BMC's k, not before."""
-    spec = mini_spec("stuck-k", Mini(robots=("WALL-E",), starters=("WALL-E",), cleaners=()))
-    scn = compile_scenario(replace(spec, end_condition="(machine-in-state M1 IDLE)"))
+    scn = _stuck_k()
     at0 = check_explicit(scn, ("deadlock_freedom",), 0)[0]
     assert at0.status == HOLDS_TO_DEPTH and at0.depth == 0, at0.describe()
     found = check_explicit(scn, ("deadlock_freedom",), 12)[0]
@@ -233,4 +252,4 @@ def test_counterexample_that_does_not_replay_is_rejected() -> None:
     first, second = good.trace.states[0], good.trace.states[1]
     exp.graph.edges[first, second]["steps"] = (Step("finish_action", 0),)
     v = verdicts_of(exp, ("resources_held_exclusively",))[0]
-    assert v.status == UNKNOWN and "counterexample rejected" in v.reason, v.describe()
+    assert v.status == UNKNOWN and "counterexample rejected: step 0" in v.reason, v.describe()
