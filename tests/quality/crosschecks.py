@@ -15,7 +15,7 @@ transition relation per instance).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, is_dataclass
-from typing import Callable, Hashable, Iterator
+from typing import Callable, Iterator
 
 import z3
 from hypothesis import HealthCheck, find, settings
@@ -68,16 +68,21 @@ class Context:
         return self.encodings[key]
 
 
-Found = tuple[Hashable, str]
+Input = tuple
+"""One input of a cross-check: (scenario, seed, length), (formula, world, semantics) or
+(catalogue entry, property, depth)."""
+Found = tuple[Input, str]
 """(the input the cross-check failed on, what disagreed)."""
+Space = object
+"""Where a search looks: (scenario, seeds, length), a semantics, or one catalogue input."""
 
 
 @dataclass(frozen=True)
 class CrossCheck:
     name: str
     doc: str
-    run: Callable[[Context, Hashable], str | None]
-    search: Callable[[Context, Hashable], Found | None]
+    run: Callable[[Context, Input], str | None]
+    search: Callable[[Context, Space], Found | None]
 
 
 # ------------------------------------------------------------------------ one-step agreement
@@ -120,7 +125,7 @@ def _successor_diff(scn: Scenario, got: set, want: set) -> str:
     return ", ".join(out)
 
 
-def one_step_run(ctx: Context, inp: Hashable) -> str | None:
+def one_step_run(ctx: Context, inp: Input) -> str | None:
     """z3_successors == executive.successors in the walk's state.  z3 is asked for at most
     one successor more than the executive has, so a loose frame cannot make it enumerate
     thousands."""
@@ -137,7 +142,7 @@ def one_step_run(ctx: Context, inp: Hashable) -> str | None:
     return f"t={s.now}: " + _successor_diff(scn, got, want)
 
 
-def one_step_search(ctx: Context, space: Hashable) -> Found | None:
+def one_step_search(ctx: Context, space: Space) -> Found | None:
     """space = (scenario, seeds, walk length): every state of every walk, in order."""
     key, seeds, length = space
     for seed in seeds:
@@ -150,7 +155,7 @@ def one_step_search(ctx: Context, space: Hashable) -> Found | None:
 
 
 # ------------------------------------------------------------------------ trace inclusion
-def trace_run(ctx: Context, inp: Hashable) -> str | None:
+def trace_run(ctx: Context, inp: Input) -> str | None:
     """The seeded run, step by step and state by state, is satisfiable in the encoding."""
     key, seed, length = inp
     enc = ctx.enc(key)
@@ -184,7 +189,7 @@ def _first_unsat_prefix(enc: transition.Encoding, parts: list[z3.BoolRef]) -> in
     raise AssertionError("the whole path is unsatisfiable but no prefix is")
 
 
-def trace_search(ctx: Context, space: Hashable) -> Found | None:
+def trace_search(ctx: Context, space: Space) -> Found | None:
     """space = (scenario, seeds, run length)."""
     key, seeds, length = space
     for seed in seeds:
@@ -214,7 +219,7 @@ def _lookaheads(p: formula.Promised, now: int) -> tuple[int, ...]:
     return LOOKAHEADS + (p.from_ - now, p.from_ - now + 1)
 
 
-def formula_run(ctx: Context, inp: Hashable) -> str | None:
+def formula_run(ctx: Context, inp: Input) -> str | None:
     """Python and z3 agree on sat, From, Until, goal lists and the lookahead test (with and
     without promises) at every lookahead of `_lookaheads`."""
     g, world, semantics = inp
@@ -242,7 +247,7 @@ FORMULA_SETTINGS = settings(max_examples=1000, deadline=None, database=None,
                             suppress_health_check=[HealthCheck.too_slow])
 
 
-def static_inputs(semantics: str) -> Iterator[tuple]:
+def static_inputs(semantics: str) -> Iterator[Input]:
     """The worked examples of cx-semantics §5.6 (tests/test_formula.py) as inputs."""
     for case in STATIC_CASES[semantics]:
         facts, views = case.world()
@@ -261,7 +266,7 @@ def formula_hypothesis_search(ctx: Context, semantics: str) -> Found | None:
     return inp, formula_run(ctx, inp)
 
 
-def formula_search(ctx: Context, space: str) -> Found | None:
+def formula_search(ctx: Context, space: Space) -> Found | None:
     """space = semantics: the worked examples first, then Hypothesis."""
     for inp in static_inputs(space):
         msg = formula_run(ctx, inp)
@@ -271,9 +276,10 @@ def formula_search(ctx: Context, space: str) -> Found | None:
 
 
 # ------------------------------------------------------------------------ catalogue verdicts
-def catalogue_run(ctx: Context, inp: Hashable) -> str | None:
-    """bmc on a catalogue entry to `depth` for one property gives the entry's verdict (a
-    `holds` entry must be no counterexample up to depth; a `violated` one, a violation)."""
+def catalogue_run(ctx: Context, inp: Input) -> str | None:
+    """bmc on a catalogue entry to `depth` for one property gives the entry's verdict: no
+    counterexample up to depth for a `holds` entry, a violation for a `violated` one (so
+    `depth` must reach the violation)."""
     key, prop, depth = inp
     want = entry(key).expected[prop]
     v = bmc.bmc(ctx.scn(key), (prop,), depth)[prop]
@@ -283,7 +289,7 @@ def catalogue_run(ctx: Context, inp: Hashable) -> str | None:
     return f"{prop} on {key} to depth {depth}: {v.describe()}; expected {want}"
 
 
-def catalogue_search(ctx: Context, space: Hashable) -> Found | None:
+def catalogue_search(ctx: Context, space: Space) -> Found | None:
     """space = (entry, property, depth): one bmc run."""
     msg = catalogue_run(ctx, space)
     return (space, msg) if msg else None

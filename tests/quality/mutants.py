@@ -11,16 +11,18 @@ from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass, replace
-from typing import Callable, Hashable, Iterator
+from typing import Callable, Iterator
 from unittest import mock
 
 import z3
 
 from promisecheck.encodings import formula_z3, transition
-from promisecheck.encodings.transition import Encoding
+from promisecheck.encodings.layout import StateVars
+from promisecheck.encodings.transition import Encoding, Selector
 from promisecheck.model import executive, formula
-from promisecheck.model.formula import GNot, Promised
-from promisecheck.model.state import Mode, Outcome, State
+from promisecheck.model.formula import GNode, GNot, Promised
+from promisecheck.model.scenario import Scenario
+from promisecheck.model.state import Goal, Mode, Outcome, State
 
 from . import crosschecks
 
@@ -35,12 +37,12 @@ _effect_acquire_delayed = Encoding.effect_acquire_delayed
 
 
 # ============================================================================ executive
-def is_promising_from_commit(scn, g) -> bool:
+def is_promising_from_commit(scn: Scenario, g: Goal) -> bool:
     """executive.is_promising with promises active from COMMITTED: issued at formulation."""
     return g.mode in (Mode.COMMITTED, Mode.DISPATCHED)  # BUG: DISPATCHED only
 
 
-def retract_keeps_failed_locks(scn, s: State, a: int) -> State:
+def retract_keeps_failed_locks(scn: Scenario, s: State, a: int) -> State:
     """effect_retract_goal without the lock release when the goal FAILED."""
     g = s.agents[a].goal
     out = _effect_retract_goal(scn, s, a)
@@ -49,12 +51,12 @@ def retract_keeps_failed_locks(scn, s: State, a: int) -> State:
     return replace(out, locks=out.locks | {(r, a) for r in g.acquired})  # BUG: release dropped
 
 
-def advance_time_one_late(scn, s: State, to: int) -> State:
+def advance_time_one_late(scn: Scenario, s: State, to: int) -> State:
     """effect_advance_time that lands one second after the event it jumps to."""
     return _effect_advance_time(scn, s, to + 1)  # BUG: to
 
 
-def advance_ignores_start_action(scn, s: State) -> bool:
+def advance_ignores_start_action(scn: Scenario, s: State) -> bool:
     """can_advance_time whose urgency check forgets start_action: time passes while a robot
     could start its next action."""
     if s.ended or executive.next_event(scn, s) is None:
@@ -63,7 +65,7 @@ def advance_ignores_start_action(scn, s: State) -> bool:
                    for st in executive._discrete_steps(scn, s))
 
 
-def withdraw_keeps_failed_promises(scn, s: State, a: int, failed: bool) -> State:
+def withdraw_keeps_failed_promises(scn: Scenario, s: State, a: int, failed: bool) -> State:
     """_withdraw_promises that keeps every promise of a failed goal alive as an orphan."""
     if not failed:
         return _withdraw_promises(scn, s, a, failed)
@@ -73,10 +75,10 @@ def withdraw_keeps_failed_promises(scn, s: State, a: int, failed: bool) -> State
     return executive._set_agent(s, a, orphans=s.agents[a].orphans | kept)
 
 
-def finish_skips_an_action(scn, s: State, a: int) -> State:
+def finish_skips_an_action(scn: Scenario, s: State, a: int) -> State:
     """effect_finish_action that advances the plan position by two."""
     out = _effect_finish_action(scn, s, a)
-    return executive._set_goal(out, a, pos=out.agents[a].goal.pos + 1)  # BUG: + 1 in all
+    return executive._set_goal(out, a, pos=out.agents[a].goal.pos + 1)  # BUG: the shipped effect's + 1 only
 
 
 # ============================================================================ encoding
@@ -105,31 +107,32 @@ def transition_forgets_frame(self: Encoding, i: int) -> z3.BoolRef:
     return z3.And(conj)
 
 
-def guard_timeout_strict(self: Encoding, v, a: int) -> z3.BoolRef:
+def guard_timeout_strict(self: Encoding, v: StateVars, a: int) -> z3.BoolRef:
     """guard_timeout_action with > for >=: the timeout fires a second late."""
     has, t = self.timeout_of(v, a)
     return z3.And(self.waiting_action(v, a), has, z3.UGT(v.now, v.waiting[a] + t),  # BUG: UGE
                   z3.Not(self.cond_holds(v, a)))
 
 
-def next_event_one_late(self: Encoding, v) -> tuple[z3.BoolRef, z3.BitVecRef]:
+def next_event_one_late(self: Encoding, v: StateVars) -> tuple[z3.BoolRef, z3.BitVecRef]:
     """Encoding.next_event one second after the earliest event."""
     has, best = _next_event(self, v)
     return has, best + 1  # BUG: best
 
 
-def deadlocked_without_time(self: Encoding, v) -> z3.BoolRef:
+def deadlocked_without_time(self: Encoding, v: StateVars) -> z3.BoolRef:
     """Encoding.deadlocked missing the disjunct 'time can advance' of 'something can fire'."""
     return z3.And(z3.Not(v.ended), z3.Not(self.urgent(v)))  # BUG: ¬guard_advance_time dropped
 
 
-def acquire_delayed_keeps_token(self: Encoding, v, a: int, sel) -> dict:
+def acquire_delayed_keeps_token(self: Encoding, v: StateVars, a: int, sel: Selector
+                                ) -> dict[str, z3.ExprRef]:
     """Encoding.effect_acquire_delayed without the release of PROMISE-r in the handover."""
     u = _effect_acquire_delayed(self, v, a, sel)
     return {name: e for name, e in u.items() if not name.startswith("owner_PROMISE-")}  # BUG
 
 
-def urgent_forgets_finish(self: Encoding, v) -> z3.BoolRef:
+def urgent_forgets_finish(self: Encoding, v: StateVars) -> z3.BoolRef:
     """Encoding.urgent that forgets finish_action: time passes over an ended action."""
     terms = [self.guard_end_scenario(v)]
     for a in range(self.n):
@@ -139,7 +142,7 @@ def urgent_forgets_finish(self: Encoding, v) -> z3.BoolRef:
 
 
 # ============================================================================ From/Until
-def cx_not_unswapped(g, w) -> Promised:
+def cx_not_unswapped(g: GNode, w: object) -> Promised:
     """formula._cx_node whose negation flips sat but leaves From and Until in place."""
     if not isinstance(g, GNot):
         return _cx_node(g, w)
@@ -147,15 +150,17 @@ def cx_not_unswapped(g, w) -> Promised:
     return Promised(not p.sat, p.from_, p.until, p.from_goals, p.until_goals)  # BUG: swap
 
 
-def z3_paper_not_keeps_goal_maps(b, g, kids) -> formula_z3.ZPromised:
+def z3_paper_not_keeps_goal_maps(b: object, g: GNot, kids: list[formula_z3.ZPromised]
+                                 ) -> formula_z3.ZPromised:
     """formula_z3's paper negation: From and Until swap, their goal maps stay in place."""
     k = kids[0]
     return formula_z3.ZPromised(z3.Not(k.sat), k.until, k.from_,
                                 k.from_goals, k.until_goals)  # BUG: until_goals, from_goals
 
 
-def z3_formulable_closed_window(zp, now, lookahead: int, semantics: str = "cx",
-                                promises_enabled: bool = True) -> z3.BoolRef:
+def z3_formulable_closed_window(zp: formula_z3.ZPromised, now: z3.BitVecRef, lookahead: int,
+                                semantics: str = "cx", promises_enabled: bool = True
+                                ) -> z3.BoolRef:
     """formula_z3.z3_formulable with F − now ≤ lt for F − now < lt (cx)."""
     if not promises_enabled:
         return zp.sat
@@ -179,12 +184,14 @@ class Mutant:
     target: str
     new: Callable
     check: str
-    space: Hashable
+    space: crosschecks.Space
     item: object = None
 
     @property
     def patches(self) -> str:
-        return self.target if self.item is None else f"{self.target}[{self.item!r}]"
+        if self.item is None:
+            return self.target
+        return f"{self.target}[{getattr(self.item, '__name__', repr(self.item))}]"
 
 
 @contextlib.contextmanager
@@ -257,7 +264,7 @@ class Evidence:
     """What caught a mutant: the cross-check, the input it failed on, what disagreed."""
     mutant: str
     check: str
-    input: Hashable
+    input: crosschecks.Input
     detail: str
 
 
