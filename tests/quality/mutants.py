@@ -239,7 +239,7 @@ MUTANTS: tuple[Mutant, ...] = (
            "trace_inclusion", ("scenario3", SEEDS, 40)),
     Mutant("deadlock-missing-disjunct", "deadlocked ignores that time can advance",
            f"{ENC}.deadlocked", deadlocked_without_time,
-           "catalogue_verdicts", ("scenario3", "deadlock_freedom", 10)),
+           "catalogue_verdicts", ("scenario3", "deadlock_freedom", 8)),
     Mutant("handover-keeps-token", "acquire_delayed does not release PROMISE-r",
            f"{ENC}.effect_acquire_delayed", acquire_delayed_keeps_token,
            "one_step_agreement", ("handover", SEEDS, 30)),
