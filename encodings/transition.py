@@ -209,7 +209,10 @@ class Encoding:
                 for p, act in enumerate(plan.actions)]
 
     def at_action(self, v: StateVars, a: int, s: int, vi: int, p: int) -> z3.BoolRef:
-        return z3.And(v.gslot[a] == s, v.variant[a] == vi, v.pos[a] == p)
+        key = ("at", a, s, vi, p)
+        if key not in v.cache:
+            v.cache[key] = z3.And(v.gslot[a] == s, v.variant[a] == vi, v.pos[a] == p)
+        return v.cache[key]
 
     def plan_len(self, v: StateVars, a: int) -> z3.BitVecRef:
         cases = [(z3.And(v.gslot[a] == s, v.variant[a] == vi), _bv(len(plan.actions), 4))
@@ -217,10 +220,17 @@ class Encoding:
         return _select(cases, _bv(0, 4))
 
     def current(self, v: StateVars, a: int, prop: Callable[[ActionInstance], z3.ExprRef],
-                default: z3.ExprRef) -> z3.ExprRef:
-        """A property of the goal's next action (by slot, plan variant and position)."""
-        return _select([(self.at_action(v, a, s, vi, p), prop(act))
-                        for s, vi, p, act in self.plan_cases(a)], default)
+                default: z3.ExprRef, name: str | None = None) -> z3.ExprRef:
+        """A property of the goal's next action (by slot, plan variant and position); a `name`
+        caches it per state."""
+        key = ("cur", a, name)
+        if name is not None and key in v.cache:
+            return v.cache[key]
+        out = _select([(self.at_action(v, a, s, vi, p), prop(act))
+                       for s, vi, p, act in self.plan_cases(a)], default)
+        if name is not None:
+            v.cache[key] = out
+        return out
 
     def cond_holds(self, v: StateVars, a: int) -> z3.BoolRef:
         key = ("cond", a)
@@ -264,8 +274,8 @@ class Encoding:
         return z3.And(self.goal_in(v, a, Mode.DISPATCHED), v.delayed[a][r], z3.Not(v.acq[a][r]), free)
 
     def guard_start_action(self, v: StateVars, a: int, d: z3.BitVecRef) -> z3.BoolRef:
-        lo = self.current(v, a, lambda act: _bv(act.duration[0]), _bv(0))
-        hi = self.current(v, a, lambda act: _bv(act.duration[1]), _bv(0))
+        lo = self.current(v, a, lambda act: _bv(act.duration[0]), _bv(0), "lo")
+        hi = self.current(v, a, lambda act: _bv(act.duration[1]), _bv(0), "hi")
         return z3.And(self.waiting_action(v, a), z3.ULE(lo, d), z3.ULE(d, hi), self.cond_holds(v, a))
 
     def ended_action(self, v: StateVars, a: int) -> z3.BoolRef:
@@ -277,11 +287,12 @@ class Encoding:
 
     def guard_fail_action(self, v: StateVars, a: int) -> z3.BoolRef:
         return z3.And(self.ended_action(v, a),
-                      self.current(v, a, lambda act: z3.BoolVal(act.may_fail), z3.BoolVal(False)))
+                      self.current(v, a, lambda act: z3.BoolVal(act.may_fail), z3.BoolVal(False), "may_fail"))
 
     def timeout_of(self, v: StateVars, a: int) -> tuple[z3.BoolRef, z3.BitVecRef]:
-        has = self.current(v, a, lambda act: z3.BoolVal(act.pending_timeout is not None), z3.BoolVal(False))
-        t = self.current(v, a, lambda act: _bv(act.pending_timeout or 0), _bv(0))
+        has = self.current(v, a, lambda act: z3.BoolVal(act.pending_timeout is not None), z3.BoolVal(False),
+                           "has_timeout")
+        t = self.current(v, a, lambda act: _bv(act.pending_timeout or 0), _bv(0), "timeout")
         return has, t
 
     def guard_timeout_action(self, v: StateVars, a: int) -> z3.BoolRef:
@@ -320,7 +331,7 @@ class Encoding:
         if kind == "acquire_delayed":
             return _or(self.guard_acquire_delayed(v, a, r) for r in self.lay.base_resources)
         if kind == "start_action":
-            lo = self.current(v, a, lambda act: _bv(act.duration[0]), _bv(0))
+            lo = self.current(v, a, lambda act: _bv(act.duration[0]), _bv(0), "lo")
             return self.guard_start_action(v, a, lo)
         if kind == "advance_time":
             return self.guard_advance_time(v)
@@ -418,8 +429,7 @@ class Encoding:
             u[f"from_fat{a}_{b}"] = z3.If(current[b], v.gfat[b], _bv(0))
         delayed = {}
         for r in self.lay.base_resources:
-            held = _or(z3.And(current[b], _or(v.gslot[b] == t for t in scn.agent_slots[b]
-                                              if r in scn.slots[t].resources)) for b in range(self.n))
+            held = _or(z3.And(current[b], self.slot_needs(v, b, r)) for b in range(self.n))
             delayed[r] = (z3.And(z3.Not(zp.sat), held) if o.promise_resources and r in slot.resources
                           else z3.BoolVal(False))
             u[f"delayed{a}_{r}"] = delayed[r]
@@ -436,6 +446,14 @@ class Encoding:
         u[f"gmode{a}"] = z3.If(ok, _bv(int(Mode.COMMITTED), 4), _bv(int(Mode.FINISHED), 4))
         u[f"gout{a}"] = z3.If(ok, _bv(int(Outcome.UNKNOWN), 2), _bv(int(Outcome.FAILED), 2))
         return u
+
+    def slot_needs(self, v: StateVars, b: int, r: str) -> z3.BoolRef:
+        """b's goal slot is one whose goal class needs resource r."""
+        key = ("needs", b, r)
+        if key not in v.cache:
+            v.cache[key] = _or(v.gslot[b] == t for t in self.scn.agent_slots[b]
+                               if r in self.scn.slots[t].resources)
+        return v.cache[key]
 
     def _required(self, r: str, base: tuple[str, ...], delayed: Mapping[str, z3.BoolRef]) -> z3.BoolRef:
         """executive.required_resources, one resource at a time."""
@@ -659,11 +677,31 @@ class Encoding:
     def transition(self, i: int) -> z3.BoolRef:
         """T(i): state i → state i+1 by exactly one enabled labelled step.  Each variable takes
         the value of the picked step's effect if it names it, and keeps its value otherwise."""
-        key = ("T",)
+        return self.instance(("T",), self._transition, i)
+
+    # ---------------------------------------------------------------------------- shifting
+    def instance(self, key: tuple, build: Callable[[int], z3.ExprRef], i: int) -> z3.ExprRef:
+        """`build(i)` for any i, built once in Python at i = 0 and renamed by z3 for the rest.
+
+        `build(j)` may mention only the variables of states j and j+1 and selector j; the
+        Python construction of a Xenonite transition takes seconds, the renaming milliseconds."""
         v = self.sv(i)
         if key not in v.cache:
-            v.cache[key] = self._transition(i)
+            template = self.sv(0).cache.get(key)
+            if template is None:
+                template = self.sv(0).cache[key] = build(0)
+            v.cache[key] = template if i == 0 else z3.substitute(template, *self._shift_pairs(i))
         return v.cache[key]
+
+    def _shift_pairs(self, i: int) -> list[tuple[z3.ExprRef, z3.ExprRef]]:
+        """(variable of states 0/1 and selector 0, the same variable of states i/i+1, selector i)."""
+        pairs = []
+        for src, dst in ((self.sv(0), self.sv(i)), (self.sv(1), self.sv(i + 1))):
+            a, b = src.all_vars(), dst.all_vars()
+            pairs += [(a[n], b[n]) for n in a]
+        s0, si = self.sel(0), self.sel(i)
+        pairs += [(getattr(s0, f), getattr(si, f)) for f in ("kind", "who", "slot", "dur", "res")]
+        return pairs
 
     def _transition(self, i: int) -> z3.BoolRef:
         v, w, sel = self.sv(i), self.sv(i + 1), self.sel(i)

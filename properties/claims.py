@@ -31,6 +31,10 @@ class Claim:
     concrete: Callable
     symbolic: Callable
 
+    def at(self, enc: Encoding, i: int) -> z3.BoolRef:
+        """`symbolic(enc, i)`, built once at i = 0 and renamed to state/transition i."""
+        return enc.instance(("claim", self.name, self.kind), lambda j: self.symbolic(enc, j), i)
+
 
 # ============================================================================ deadlock_freedom
 def deadlock_concrete(scn: Scenario, s: State) -> str | None:
