@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -55,33 +56,29 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
 def cmd_simulate(args: argparse.Namespace) -> int:
     from promisecheck.model.simulate import simulate, summary
     from promisecheck.model.timeline import draw_timeline
-    expander, record = None, []
-    if args.planner:
-        from functools import partial
-        from promisecheck.model.executive import apply_step
-        from promisecheck.model.planning import make_expander
-        expander = make_expander(args.planner, timeout=args.planner_timeout, record=record)
-        stepper = partial(apply_step, expander=expander)
-    else:
-        from promisecheck.model.executive import apply_step as stepper
+    from promisecheck.model.executive import apply_step
     results = {}
     runs = {}
     for label, promises in (("with_promises", True), ("without_promises", False)):
         if args.scenario != "xenonite" and not promises:
             continue
         scn = _scenario(args, promises)
+        record: list[dict] = []
+        stepper, expander = _stepper(args, record)
         t0 = time.monotonic()
-        run = simulate(scn, args.seed, stepper=stepper, scheduler=args.scheduler)
+        try:
+            run = simulate(scn, args.seed, stepper=stepper, scheduler=args.scheduler)
+        finally:
+            if expander is not None:
+                expander.close()
         res = summary(run)
         res["seconds"] = round(time.monotonic() - t0, 2)
+        if expander is not None:
+            res["planning"] = planning_summary(record, args.planner)
         results[label], runs[label] = res, run
     if "without_promises" in results:
         a, b = results["with_promises"]["makespan"], results["without_promises"]["makespan"]
         results["ratio_with_over_without"] = round(a / b, 4) if a and b else None
-    if record:
-        secs = sorted(r["seconds"] for r in record)
-        results["planning"] = {"calls": len(secs), "median_s": secs[len(secs) // 2],
-                               "max_s": secs[-1], "planner": args.planner}
     if args.timeline:
         base = Path(args.timeline)
         for label, run in runs.items():
@@ -96,12 +93,38 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                 r = results[label]
                 print(f"{label.replace('_', ' '):<17} makespan {r['makespan']} s  ({r['status']}, "
                       f"{r['goals']} goals, {r['promise_based']} from promises, {r['steps']} steps)")
+                if "planning" in r:
+                    p = r["planning"]
+                    print(f"  planning ({p['planner']}): {p['calls']} planner calls, median {p['median_s']:.3f} s, "
+                          f"max {p['max_s']:.3f} s per call; outcomes {p['outcomes']}; "
+                          f"{p['library_calls']} fixed plans from the library")
         if results.get("ratio_with_over_without"):
             print(f"ratio with/without: {results['ratio_with_over_without']}")
-        if "planning" in results:
-            p = results["planning"]
-            print(f"planning ({p['planner']}): {p['calls']} calls, median {p['median_s']:.3f} s, max {p['max_s']:.3f} s")
     return EXIT_OK
+
+
+def _stepper(args: argparse.Namespace, record: list[dict]):
+    """apply_step, with goals expanded by the planner when --planner is given."""
+    from functools import partial
+    from promisecheck.model.executive import apply_step
+    if not args.planner:
+        return apply_step, None
+    from promisecheck.model.planning import make_expander
+    expander = make_expander(args.planner, timeout=args.planner_timeout, record=record)
+    return partial(apply_step, expander=expander), expander
+
+
+def planning_summary(record: list[dict], planner: str) -> dict:
+    """Planning time per planner call (fixed library plans, e.g. START-MACHINE, excluded)."""
+    calls = [r for r in record if r["planner"] != "plan-library"]
+    secs = sorted(r["seconds"] for r in calls)
+    outcomes: dict[str, int] = {}
+    for r in calls:
+        outcomes[r["status"]] = outcomes.get(r["status"], 0) + 1
+    return {"planner": planner, "calls": len(secs),
+            "median_s": round(statistics.median(secs), 4) if secs else None,
+            "max_s": round(secs[-1], 4) if secs else None, "outcomes": outcomes,
+            "library_calls": len(record) - len(calls)}
 
 
 # ------------------------------------------------------------------------------------ check
