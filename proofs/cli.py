@@ -15,6 +15,7 @@ from typing import Sequence
 
 from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Options, Scenario
+from promisecheck.proofs.bmc import SOLVERS
 
 EXIT_OK, EXIT_VIOLATED, EXIT_UNKNOWN, EXIT_INPUT = 0, 1, 2, 3
 
@@ -129,7 +130,7 @@ def planning_summary(record: list[dict], planner: str) -> dict:
 
 # ------------------------------------------------------------------------------------ check
 def cmd_check(args: argparse.Namespace) -> int:
-    from promisecheck.proofs.bmc import HOLDS_TO_DEPTH, UNKNOWN, VIOLATED, bmc
+    from promisecheck.proofs.bmc import UNKNOWN, VIOLATED
     from promisecheck.proofs.trace import format_trace, to_itf, write_itf
     from promisecheck.properties.claims import PROPERTIES, wait_for_graph
     props = tuple(args.property) if args.property else PROPERTIES
@@ -141,11 +142,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         raise InputError(f"--depth must be >= 0, got {args.depth}", source="command line")
     scn = _scenario(args)
 
-    def progress(pr) -> None:
-        print(f"depth {pr.depth:>3}  {pr.seconds:7.1f} s  open: {', '.join(pr.open) or '-'}",
-              file=sys.stderr, flush=True)
-    verdicts = bmc(scn, props, args.depth, args.budget, progress)
-    print(f"\n{scn.name}  (semantics {scn.options.semantics}, pending timeout "
+    verdicts = _run_engine(args, scn, props)
+    print(f"\n{scn.name}  (engine {args.engine}, semantics {scn.options.semantics}, pending timeout "
           f"{scn.options.pending_timeout if scn.options.pending_timeout is not None else 'none'})")
     for p in props:
         print(f"  {p:<28} {verdicts[p].describe()}")
@@ -172,6 +170,25 @@ def cmd_check(args: argparse.Namespace) -> int:
             run = Run(scn, cx.states, cx.steps, status=f"violates {v.property}")
             print(f"timeline written to {draw_timeline(run, args.timeline)}")
     return code
+
+
+def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...]) -> dict:
+    """bmc (symbolic, bounded) or bfs (explicit states, for small scenarios), with a progress
+    line per depth on stderr."""
+    if args.engine == "bfs":
+        from promisecheck.proofs.explicit import check_explicit
+
+        def states(pr) -> None:
+            print(f"depth {pr.depth:>3}  {pr.seconds:7.1f} s  {pr.states} states", file=sys.stderr, flush=True)
+        found = check_explicit(scn, props, args.depth, budget=args.budget, progress=states,
+                               max_states=args.max_states)
+        return {v.property: v for v in found}
+    from promisecheck.proofs.bmc import bmc
+
+    def progress(pr) -> None:
+        print(f"depth {pr.depth:>3}  {pr.seconds:7.1f} s  open: {', '.join(pr.open) or '-'}",
+              file=sys.stderr, flush=True)
+    return bmc(scn, props, args.depth, args.budget, progress, solver=args.solver)
 
 
 def _scenario_args(args: argparse.Namespace) -> dict:
@@ -262,6 +279,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--property", action="append", default=[])
     p.add_argument("--depth", type=int, default=30)
     p.add_argument("--budget", type=float, default=None, help="time budget in seconds")
+    p.add_argument("--engine", choices=("bmc", "bfs"), default="bmc",
+                   help="bmc: bounded SMT (default); bfs: explicit-state search, small scenarios only")
+    p.add_argument("--solver", choices=SOLVERS, default=SOLVERS[0], help="z3 solver set-up for bmc")
+    p.add_argument("--max-states", type=int, default=200_000, help="bfs: give up (unknown) beyond this")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--pending-timeout", type=int, default=None)
     g.add_argument("--no-timeouts", action="store_true")
