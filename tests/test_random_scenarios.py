@@ -1,0 +1,211 @@
+"""The executive and the encoding are the same system, on random scenarios (model/strategies.py).
+
+One-step agreement: at a reachable state the executive's labelled successors equal those z3
+enumerates from the transition relation.  Trace inclusion: every simulated run is a path of
+the encoding.  BMC against the executive: every property gets the violation depth that an
+exhaustive search of the executive's successors finds (or none), every counterexample replays
+on the executive and its concrete check confirms it, and a violation a simulation meets within
+the depth is one BMC reports.  The default profile uses scenarios of up to three goal classes;
+`-m slow` runs the full sizes, more examples and deeper.
+"""
+from __future__ import annotations
+
+from collections import Counter
+from typing import Iterator
+
+import pytest
+import z3
+from hypothesis import HealthCheck, given, note, settings, strategies as st
+
+from promisecheck.encodings.agree import z3_successors
+from promisecheck.encodings.layout import encode_state, state_equals
+from promisecheck.encodings.transition import Encoding
+from promisecheck.model.executive import initial_state, successors
+from promisecheck.model.scenario import Scenario
+from promisecheck.model.simulate import Run, simulate
+from promisecheck.model.state import State, Step
+from promisecheck.model.strategies import Reached, reachable_states, scenarios
+from promisecheck.properties.claims import CLAIMS, PROPERTIES, check_run
+from promisecheck.proofs.bmc import HOLDS_TO_DEPTH, VIOLATED, bmc
+from promisecheck.proofs.trace import replay
+
+SMALL = dict(max_goal_classes=3)
+"""Default-profile scenario sizes: up to 3 agents, 4 resources, 3 goal classes."""
+
+
+def examples(n: int) -> settings:
+    """n examples, no deadline (z3 calls vary in time), no health check on slow data."""
+    return settings(max_examples=n, deadline=None,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+COUNTS: Counter[str] = Counter()
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _report_counts() -> Iterator[None]:
+    """Print how many scenarios, states and steps this module checked (visible with -s)."""
+    yield
+    print(f"\n{__name__}: " + ", ".join(f"{k}={v}" for k, v in sorted(COUNTS.items())))
+
+
+def _one_step_agreement(reached: Reached) -> None:
+    """Every state of the walk, the last one included: z3's successors are the executive's."""
+    scn, _, path = reached
+    enc = Encoding(scn)
+    COUNTS["agreement scenarios"] += 1
+    for i, s in enumerate([initial_state(scn)] + [s for _, s in path]):
+        got = z3_successors(enc, s)
+        want = set(successors(scn, s))
+        COUNTS["agreement states"] += 1
+        COUNTS["agreement successors"] += len(want)
+        COUNTS.update(f"kind {st.name}" for st, _ in want)
+        diff = sorted(st.label(scn.agents) for st, _ in got ^ want)
+        assert got == want, (f"state {i} of the walk, t={s.now}", diff)
+
+
+@examples(40)
+@given(reachable_states(scenarios(**SMALL), max_steps=12))
+def test_one_step_agreement(reached: Reached) -> None:
+    _one_step_agreement(reached)
+
+
+@pytest.mark.slow
+@examples(300)
+@given(reachable_states(scenarios(), max_steps=30))
+def test_one_step_agreement_full_size(reached: Reached) -> None:
+    _one_step_agreement(reached)
+
+
+# ============================================================================ trace inclusion
+def _first_foreign_step(enc: Encoding, run: Run) -> str | None:
+    """The first transition of the run that the encoding does not allow, named."""
+    for i, (st, s, s2) in enumerate(zip(run.steps, run.states, run.states[1:])):
+        solver = z3.Solver()
+        solver.add(state_equals(enc.sv(0), encode_state(enc.lay, s)), enc.transition(0),
+                   enc.step_equals(0, st), state_equals(enc.sv(1), encode_state(enc.lay, s2)))
+        if solver.check() != z3.sat:
+            return f"step {i} {st.label(enc.scn.agents)} at t={s.now}"
+    return None
+
+
+def _run_is_a_path(scn: Scenario, seed: int, length: int) -> None:
+    enc = Encoding(scn)
+    run = simulate(scn, seed, max_steps=length, scheduler="random")
+    note(f"run: {run.status}, " + ", ".join(st.label(scn.agents) for st in run.steps))
+    solver = z3.Solver()
+    solver.add(enc.init(enc.sv(0)))
+    for i, (st, s2) in enumerate(zip(run.steps, run.states[1:])):
+        solver.add(enc.transition(i), enc.step_equals(i, st),
+                   state_equals(enc.sv(i + 1), encode_state(enc.lay, s2)))
+    COUNTS["inclusion runs"] += 1
+    COUNTS["inclusion steps"] += len(run.steps)
+    got = solver.check()
+    assert got == z3.sat, (got, len(run.steps), _first_foreign_step(enc, run))
+
+
+@examples(15)
+@given(scn=scenarios(**SMALL), seed=st.integers(0, 10_000))
+def test_simulated_runs_are_paths_of_the_encoding(scn: Scenario, seed: int) -> None:
+    _run_is_a_path(scn, seed, 20)
+
+
+@pytest.mark.slow
+@examples(100)
+@given(scn=scenarios(), seed=st.integers(0, 10_000))
+def test_simulated_runs_are_paths_of_the_encoding_full_size(scn: Scenario, seed: int) -> None:
+    _run_is_a_path(scn, seed, 60)
+
+
+# ============================================================================ BMC
+def first_violations(scn: Scenario, depth: int) -> dict[str, int | None]:
+    """Per property, the fewest transitions after which the executive violates it (searching
+    every successor breadth-first, up to `depth`), or None: the oracle BMC must match."""
+    first: dict[str, int | None] = {p: None for p in PROPERTIES}
+    s0 = initial_state(scn)
+    seen, level = {s0}, [s0]
+    _state_hits(scn, s0, 0, first)
+    for k in range(depth):
+        nxt = []
+        for s in level:
+            for st, s2 in successors(scn, s):
+                _step_hits(scn, s, st, s2, k + 1, first)
+                if s2 not in seen:
+                    seen.add(s2)
+                    nxt.append(s2)
+                    _state_hits(scn, s2, k + 1, first)
+        level = nxt
+    COUNTS["bmc oracle states"] += len(seen)
+    return first
+
+
+def _record(first: dict[str, int | None], name: str, k: int) -> None:
+    if first[name] is None or k < first[name]:
+        first[name] = k
+
+
+def _state_hits(scn: Scenario, s: State, k: int, first: dict[str, int | None]) -> None:
+    for name in PROPERTIES:
+        if any(c.kind == "state" and c.concrete(scn, s) for c in CLAIMS[name]):
+            _record(first, name, k)
+
+
+def _step_hits(scn: Scenario, s: State, st: Step, s2: State, k: int,
+               first: dict[str, int | None]) -> None:
+    for name in PROPERTIES:
+        if any(c.kind == "step" and c.concrete(scn, s, st, s2) for c in CLAIMS[name]):
+            _record(first, name, k)
+
+
+def _bmc_matches_the_executive(scn: Scenario, depth: int, seed: int) -> None:
+    verdicts = bmc(scn, PROPERTIES, depth)
+    got = {p: v.depth if v.status == VIOLATED else None if v.status == HOLDS_TO_DEPTH
+           else v.describe() for p, v in verdicts.items()}
+    want = first_violations(scn, depth)
+    COUNTS["bmc scenarios"] += 1
+    COUNTS["bmc violations"] += sum(d is not None for d in want.values())
+    assert got == want, (got, want)
+    for p, v in verdicts.items():
+        if v.status == VIOLATED:
+            _counterexample_replays(scn, p, v.trace.steps, v.trace.states)
+    _simulated_violations_are_found(scn, depth, seed, got)
+
+
+def _counterexample_replays(scn: Scenario, name: str, steps: list[Step],
+                            states: list[State]) -> None:
+    """Independently of bmc's own replay: the steps run on the executive, reach the same
+    states, and the concrete check sees the violation."""
+    rep = replay(scn, steps)
+    assert rep.mismatch is None, (name, rep.mismatch)
+    assert rep.states == states, name
+    found = check_run(scn, rep.states, rep.steps, (name,))[name]
+    assert found is not None, (name, "the concrete check does not see the violation")
+
+
+def _simulated_violations_are_found(scn: Scenario, depth: int, seed: int,
+                                    got: dict[str, int | str | None]) -> None:
+    """A random run of `depth` steps: whatever it violates, BMC violates no later."""
+    run = simulate(scn, seed, max_steps=depth, scheduler="random")
+    for p, hit in check_run(scn, run.states, run.steps).items():
+        if hit is not None:
+            k = _depth_of(scn, run, p, hit[0])
+            assert isinstance(got[p], int) and got[p] <= k, (p, hit, got[p])
+
+
+def _depth_of(scn: Scenario, run: Run, name: str, i: int) -> int:
+    """check_run's index i is a state (depth i) or the transition out of it (depth i + 1)."""
+    state_hit = any(c.kind == "state" and c.concrete(scn, run.states[i]) for c in CLAIMS[name])
+    return i if state_hit else i + 1
+
+
+@examples(15)
+@given(scn=scenarios(**SMALL), depth=st.integers(0, 5), seed=st.integers(0, 10_000))
+def test_bmc_agrees_with_the_executive(scn: Scenario, depth: int, seed: int) -> None:
+    _bmc_matches_the_executive(scn, depth, seed)
+
+
+@pytest.mark.slow
+@examples(60)
+@given(scn=scenarios(), depth=st.integers(0, 8), seed=st.integers(0, 10_000))
+def test_bmc_agrees_with_the_executive_full_size(scn: Scenario, depth: int, seed: int) -> None:
+    _bmc_matches_the_executive(scn, depth, seed)
