@@ -440,9 +440,15 @@ def _result(answer: dict, domain: str, problem: str, planner: str, eps: Fraction
                   for s, a, args, d in plan)
     verdicts = validate_plan(domain, problem, timed, eps, validators, renames)
     ok, why = combine(verdicts)
-    actions = tuple(GroundAction(t.name, t.args) for t in timed)
+    actions = in_start_order(timed)
     return PlanResult("plan" if ok else "error", actions, timed, name, seconds,
                       why if not ok else message or why, eps, verdicts)
+
+
+def in_start_order(timed: Sequence[TimedStep]) -> tuple[GroundAction, ...]:
+    """The sequence the CX executes: the plan's actions by start time (ties keep the planner's
+    order).  Planners need not list a temporal plan in that order (kairos does not)."""
+    return tuple(GroundAction(t.name, t.args) for t in sorted(timed, key=lambda t: t.start))
 
 
 def _scenario_names(scn: Scenario, result: PlanResult) -> PlanResult:
@@ -453,7 +459,7 @@ def _scenario_names(scn: Scenario, result: PlanResult) -> PlanResult:
         return names.get(x.lower(), x)
     timed = tuple(TimedStep(t.start, fix(t.name), tuple(map(fix, t.args)), t.duration)
                   for t in result.timed)
-    actions = tuple(GroundAction(t.name, t.args) for t in timed)
+    actions = in_start_order(timed)
     return PlanResult(result.status, actions, timed, result.planner, result.seconds,
                       result.message, result.epsilon, result.verdicts)
 

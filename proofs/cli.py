@@ -96,8 +96,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                       f"{r['goals']} goals, {r['promise_based']} from promises, {r['steps']} steps)")
                 if "planning" in r:
                     p = r["planning"]
-                    print(f"  planning ({p['planner']}): {p['calls']} planner calls, median {p['median_s']:.3f} s, "
-                          f"max {p['max_s']:.3f} s per call; outcomes {p['outcomes']}; "
+                    sec = {k: "-" if p[k] is None else f"{p[k]:.3f} s" for k in ("median_s", "max_s", "max_planned_s")}
+                    print(f"  planning ({p['planner']}): {p['calls']} planner calls, median {sec['median_s']}, "
+                          f"max {sec['max_s']} per call (max {sec['max_planned_s']} of those "
+                          f"that found a plan); outcomes {p['outcomes']}; "
                           f"{p['library_calls']} fixed plans from the library")
         if results.get("ratio_with_over_without"):
             print(f"ratio with/without: {results['ratio_with_over_without']}")
@@ -122,9 +124,11 @@ def planning_summary(record: list[dict], planner: str) -> dict:
     outcomes: dict[str, int] = {}
     for r in calls:
         outcomes[r["status"]] = outcomes.get(r["status"], 0) + 1
+    planned = sorted(r["seconds"] for r in calls if r["status"] == "plan")
     return {"planner": planner, "calls": len(secs),
             "median_s": round(statistics.median(secs), 4) if secs else None,
-            "max_s": round(secs[-1], 4) if secs else None, "outcomes": outcomes,
+            "max_s": round(secs[-1], 4) if secs else None,
+            "max_planned_s": round(planned[-1], 4) if planned else None, "outcomes": outcomes,
             "library_calls": len(record) - len(calls)}
 
 
@@ -258,7 +262,41 @@ def cmd_catalogue(args: argparse.Namespace) -> int:
         bad = [p for p, v in e.expected.items() if v == "violated"]
         print(f"{e.name:<34} depth {e.depth:>3}  expected violated: {', '.join(bad) or '-'}\n"
               f"{'':<36}{e.description}")
+    from promisecheck.proofs.findings import FINDINGS
+    print("\nXenonite findings (simulated, replayed; `promisecheck finding NAME` shows the trace):")
+    for f in FINDINGS:
+        print(f"{f.name:<40} violated: {f.property}  ({f.configuration}, {f.robots} robots, "
+              f"{f.containers} containers, seed {f.seed})\n{'':<36}{f.description}")
     return EXIT_OK
+
+
+def cmd_finding(args: argparse.Namespace) -> int:
+    """Reproduce a Xenonite finding: replay its trace, print it, optionally write ITF/timeline."""
+    from promisecheck.proofs.findings import finding
+    from promisecheck.proofs.trace import format_trace, replay, to_itf, write_itf
+    f = finding(args.name)
+    scn = f.scenario()
+    found = f.trace(scn)
+    if found is None:
+        print(f"{f.name}: no longer reproduces on seed {f.seed}", file=sys.stderr)
+        return EXIT_UNKNOWN
+    rep = replay(scn, found.steps)
+    if rep.mismatch or rep.states != found.states:
+        print(f"{f.name}: the trace does not replay: {rep.mismatch}", file=sys.stderr)
+        return EXIT_UNKNOWN
+    print(format_trace(scn, found.states, found.steps, f"{f.property}: {found.message}",
+                       tail=args.tail))
+    if args.trace:
+        sa = {"scenario": "xenonite", "configuration": f.configuration, "robots": f.robots,
+              "containers": f.containers}
+        doc = to_itf(scn, found.states, found.steps, f"{f.property}: {found.message}", sa)
+        print(f"trace written to {write_itf(args.trace, doc)}")
+    if args.timeline:
+        from promisecheck.model.simulate import Run
+        from promisecheck.model.timeline import draw_timeline
+        run = Run(scn, found.states, found.steps, status=f"violates {f.property}")
+        print(f"timeline written to {draw_timeline(run, args.timeline)}")
+    return EXIT_VIOLATED
 
 
 # ------------------------------------------------------------------------------------ main
@@ -306,6 +344,12 @@ def parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_pddl)
     p = sub.add_parser("catalogue", help="list the named scenarios and expected verdicts")
     p.set_defaults(func=cmd_catalogue)
+    p = sub.add_parser("finding", help="reproduce a Xenonite finding and show its replayed trace")
+    p.add_argument("name")
+    p.add_argument("--tail", type=int, default=30, help="show only the last N steps (0: all)")
+    p.add_argument("--trace", default=None, help="write the trace as ITF JSON")
+    p.add_argument("--timeline", default=None, help="draw the trace to FILE.png")
+    p.set_defaults(func=cmd_finding)
     return top
 
 

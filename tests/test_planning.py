@@ -390,3 +390,25 @@ def test_a_whole_run_with_kairos_expansion():
     assert {r["status"] for r in rec} <= {"plan", "fixed", "timeout", "unsolvable_proven",
                                          "unsolvable_incomplete"}, rec
     assert all(r["status"] != "error" for r in rec), [r for r in rec if r["status"] == "error"]
+
+
+def test_planning_summary_counts_planner_calls_only() -> None:
+    from promisecheck.proofs.cli import planning_summary
+    rec = [{"planner": "plan-library", "status": "fixed", "seconds": 0.0},
+           {"planner": "kairos", "status": "plan", "seconds": 0.2},
+           {"planner": "kairos", "status": "plan", "seconds": 0.4},
+           {"planner": "kairos", "status": "timeout", "seconds": 20.0}]
+    got = planning_summary(rec, "kairos")
+    assert (got["calls"], got["median_s"], got["max_s"], got["max_planned_s"], got["library_calls"]) == \
+        (3, 0.4, 20.0, 0.4, 1), got
+    assert got["outcomes"] == {"plan": 2, "timeout": 1}, got
+
+
+def test_cli_simulate_with_planner_reports_planning_time(capsys) -> None:
+    import json
+    from promisecheck.proofs.cli import main
+    assert main(["simulate", "scenario1", "--planner", "kairos", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    run = out["with_promises"]
+    assert run["status"] == "completed", run
+    assert run["planning"]["calls"] >= 1 and run["planning"]["outcomes"].get("plan", 0) >= 1, run["planning"]
