@@ -129,9 +129,10 @@ CATALOGUE: tuple[Entry, ...] = (
           Mini(clean_needs_machine=True, options=_bug(bug_promises_at_formulation=True)),
           _holds(promise_graph_acyclic="violated"), depth=12, planted="promise_graph_acyclic"),
     Entry("bug-no-timeout-promiser-fails", "planted: no pending timeout while the promising goal "
-          "fails (WALL-E stalls, as Xenonite ships without timeouts): the dependent waits forever",
+          "fails (WALL-E stalls, as Xenonite ships without timeouts): the dependent waits forever, "
+          "and breaks its own promise (M1 IDLE at 40) too",
           Mini(starters=("WALL-E", "R2D2"), clean_needs_machine=True, may_stall=("WALL-E",)),
-          _holds(deadlock_freedom="violated"), depth=25,
+          _holds(deadlock_freedom="violated", promises_kept="violated"), depth=25,
           planted="deadlock_freedom", slow=True),
     Entry("bug-timeout-shorter-than-promise", "planted: a pending timeout (2 s) shorter than the "
           "promised wait (READY promised 10 s after formulation)",

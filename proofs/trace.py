@@ -85,10 +85,16 @@ def _agent_change(scn: Scenario, a: int, x, y) -> list[str]:
 
 
 def format_trace(scn: Scenario, states: Sequence[State], steps: Sequence[Step],
-                 violation: str | None = None) -> str:
-    """One line per step: `#i t=T AGENT step  goal: changes`, the violated property last."""
+                 violation: str | None = None, tail: int = 0) -> str:
+    """One line per step: `#i t=T AGENT step  goal: changes`, the violated property last;
+    `tail` > 0 shows only the last `tail` steps."""
     lines = [f"# {scn.name}: {len(steps)} steps"]
+    first = max(0, len(steps) - tail) if tail > 0 else 0
+    if first:
+        lines.append(f"   … steps 0–{first - 1} not shown (--tail 0 shows all)")
     for i, (st, before, after) in enumerate(zip(steps, states, states[1:])):
+        if i < first:
+            continue
         who = scn.agents[st.agent] if st.agent is not None else "-"
         ch = ", ".join(f"{k}={v if k != 'goal' else scn.slots[int(v)].name}"
                        for k, v in st.choice)

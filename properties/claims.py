@@ -16,7 +16,7 @@ from promisecheck.encodings.formula_z3 import _all as _and, _any as _or  # one d
 from promisecheck.encodings.layout import NONE_TIME
 from promisecheck.encodings.transition import STEP_KINDS, Encoding, z3_holds
 from promisecheck.model.executive import (
-    goal_ref, is_deadlocked, next_action, plan_of, promise_anchor, promises, view,
+    goal_promises, goal_ref, is_deadlocked, next_action, plan_of, promise_anchor, promises, view,
 )
 from promisecheck.model.formula import holds
 from promisecheck.model.scenario import Scenario
@@ -280,37 +280,67 @@ def lifecycle_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
 
 # ============================================================================ promises_kept
 def kept_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | None:
-    """promises_kept: a promising goal completes no later than each promise's valid-at, with
-    the promised literal in effect at completion."""
-    if st.name != "complete_goal" or not scn.options.use_promises:
+    """promises_kept: every promise holds by its valid-at V.  When time passes V
+    (advance_time from now ≤ V to now′ > V) while the promise exists, its literal is in effect
+    in its promiser's view; and a goal that completes at or before V, withdrawing the promise
+    (all but cx's do-not-invalidate ones, which live on and are checked at V), leaves it in
+    effect.  A goal completing after V is not late if the literal held at V.  The goal of a
+    stalled agent never completes, so its promises are not checked here (timeout_soundness and
+    deadlock_freedom judge what its silence costs)."""
+    if not scn.options.use_promises:
         return None
-    g = s.agents[st.agent].goal
-    slot = scn.slots[g.slot]
-    facts = view(scn, s, st.agent)
-    for t in slot.promises:
-        valid = promise_anchor(scn, g) + t.offset
-        holds_now = (t.atom in facts) != t.negated
-        if s.now > valid or not holds_now:
-            lit = f"{'not ' if t.negated else ''}({t.atom[0]} {' '.join(t.atom[1])})"
-            why = "late" if s.now > valid else "not in effect"
-            return f"{slot.name}@{scn.agents[st.agent]} completed at t={s.now}: promise {lit}@{valid} {why}"
+    if st.name == "advance_time":
+        for p in promises(scn, s):
+            ag = s.agents[p.goal.agent]
+            if ag.phase == Phase.STALLED and p not in ag.orphans:
+                continue
+            if s.now <= p.valid_at < s2.now and not _in_effect(scn, s, p.goal.agent, p.atom, p.negated):
+                return (f"{_promiser(scn, s, p)}: promise {_literal(p.atom, p.negated)}@{p.valid_at} "
+                        f"not in effect at its valid-at (time {s.now} → {s2.now})")
+    if st.name == "complete_goal":
+        a, g = st.agent, s.agents[st.agent].goal
+        for p in goal_promises(scn, s, a, g):
+            survives = p.dni and scn.options.semantics == "cx"
+            if not survives and not _in_effect(scn, s, a, p.atom, p.negated):
+                return (f"{scn.slots[g.slot].name}@{scn.agents[a]} completed at t={s.now}, withdrawing its "
+                        f"promise {_literal(p.atom, p.negated)}@{p.valid_at}, which is not in effect")
     return None
+
+
+def _in_effect(scn: Scenario, s: State, a: int, atom: tuple, negated: bool) -> bool:
+    return (atom in view(scn, s, a)) != negated
+
+
+def _literal(atom: tuple, negated: bool) -> str:
+    return f"{'not ' if negated else ''}({atom[0]} {' '.join(atom[1])})"
+
+
+def _promiser(scn: Scenario, s: State, p) -> str:
+    return f"{scn.slots[p.goal.slot].name}@{scn.agents[p.goal.agent]}"
 
 
 def kept_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
     if not enc.scn.options.use_promises:
         return z3.BoolVal(False)
-    v, sel = enc.sv(i), enc.sel(i)
+    v, w, sel = enc.sv(i), enc.sv(i + 1), enc.sel(i)
+    advance = sel.kind == STEP_KINDS.index("advance_time")
     bad = []
-    for a in range(enc.n):
-        done = z3.And(sel.kind == STEP_KINDS.index("complete_goal"), sel.who == a)
-        val = enc.atom_value(v, a)
-        for sl in enc.scn.agent_slots[a]:
+    for b in range(enc.n):
+        val = enc.atom_value(v, b)
+        live = v.phase[b] != int(Phase.STALLED)
+        existing = [(z3.And(live, p), neg, valid, atom) for _, p, neg, valid, atom, _, _ in enc.current_promises(v, b)]
+        existing += [(p, neg, valid, atom) for _, p, neg, valid, atom in enc.orphan_promises(v, b)]
+        for p, neg, valid, atom in existing:
+            lit = z3.Not(val(atom)) if neg else val(atom)
+            bad.append(z3.And(advance, p, z3.ULE(v.now, valid), z3.ULT(valid, w.now), z3.Not(lit)))
+        done = z3.And(sel.kind == STEP_KINDS.index("complete_goal"), sel.who == b)
+        for sl in enc.scn.agent_slots[b]:
             for t in enc.scn.slots[sl].promises:
-                valid = enc.anchor(v, a) + t.offset
-                lit = val(t.atom)
-                lit = z3.Not(lit) if t.negated else lit
-                bad.append(z3.And(done, v.gslot[a] == sl, z3.Or(z3.UGT(v.now, valid), z3.Not(lit))))
+                if t.dni and enc.scn.options.semantics == "cx":
+                    continue
+                valid = enc.anchor(v, b) + t.offset
+                lit = z3.Not(val(t.atom)) if t.negated else val(t.atom)
+                bad.append(z3.And(done, v.gslot[b] == sl, z3.UGE(valid, v.now), z3.Not(lit)))
     return _or(bad)
 
 
