@@ -245,13 +245,19 @@ _PAPER = {GAtom: _paper_atom, GEq: _paper_eq, GNot: _not, GAnd: _paper_and, GOr:
 
 def z3_promised_times(g: GNode, atom_value: Callable[[Atom], z3.BoolRef],
                       promises_for: Callable[[Atom], Sequence[ZPromise]], now: z3.BitVecRef,
-                      semantics: Semantics = "cx") -> ZPromised:
+                      semantics: Semantics = "cx", shared: dict | None = None) -> ZPromised:
     """promised_times of model/formula.py as z3 terms; promises_for lists an atom's promises
-    of both signs in tie-breaking order, and their valid_at have the width of now."""
+    of both signs in tie-breaking order, and their valid_at have the width of now.  Calls that
+    pass the same `shared` dict (and the same views, promises and now) share equal atoms and
+    subformulas: the encoding asks this for every goal slot of an agent."""
     if semantics not in SEMANTICS:
         raise ValueError(f"unknown semantics {semantics!r}; expected 'cx' or 'paper'")
     root = cx_root(g) if semantics == "cx" else g
-    return _Builder(atom_value, promises_for, now, semantics).node(root)
+    if shared is None:
+        return _Builder(atom_value, promises_for, now, semantics).node(root)
+    if semantics not in shared:
+        shared[semantics] = _Builder(atom_value, promises_for, now, semantics)
+    return shared[semantics].node(root)
 
 
 def z3_formulable(zp: ZPromised, now: z3.BitVecRef, lookahead: int,

@@ -186,7 +186,8 @@ class Encoding:
             slot = self.scn.slots[s]
             v.cache[key] = z3_promised_times(slot.precondition, self.atom_value(v, a),
                                              self.promises_for(v, a), v.now,
-                                             self.scn.options.semantics)
+                                             self.scn.options.semantics,
+                                             shared=v.cache.setdefault(("zpt", a), {}))
         return v.cache[key]
 
     def passes(self, v: StateVars, a: int, s: int) -> z3.BoolRef:

@@ -268,13 +268,16 @@ def _zmode(v, a: int, sl: int) -> tuple[z3.BitVecRef, z3.BitVecRef]:
 
 
 def lifecycle_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
+    """Some slot's (mode, outcome) pair before and after, packed as one 12-bit code, is no
+    LEGAL code."""
     v, w = enc.sv(i), enc.sv(i + 1)
+    legal = sorted({(x[0] << 8) | (x[1] << 6) | (y[0] << 2) | y[1] for x, y in LEGAL})
     bad = []
     for a in range(enc.n):
         for sl in enc.scn.agent_slots[a]:
             (m, o), (m2, o2) = _zmode(v, a, sl), _zmode(w, a, sl)
-            ok = _or(z3.And(m == x[0], o == x[1], m2 == y[0], o2 == y[1]) for x, y in LEGAL)
-            bad.append(z3.Not(ok))
+            code = z3.Concat(m, o, m2, o2)
+            bad.append(z3.Not(_or(code == c for c in legal)))
     return _or(bad)
 
 
