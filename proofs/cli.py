@@ -300,8 +300,17 @@ def cmd_finding(args: argparse.Namespace) -> int:
 
 
 # ------------------------------------------------------------------------------------ main
+class _Parser(argparse.ArgumentParser):
+    """Bad command-line input exits with 3 (bad input), not argparse's 2 (our 'unknown')."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        print(f"promisecheck: error: {message} (command line)", file=sys.stderr)
+        raise SystemExit(EXIT_INPUT)
+
+
 def parser() -> argparse.ArgumentParser:
-    top = argparse.ArgumentParser(prog="promisecheck", description=__doc__.splitlines()[0])
+    top = _Parser(prog="promisecheck", description=__doc__.splitlines()[0])
     sub = top.add_subparsers(dest="command", required=True)
     p = sub.add_parser("simulate", help="run a scenario with and without promises")
     _add_scenario_args(p)

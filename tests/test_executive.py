@@ -114,3 +114,27 @@ def test_cli_check_exit_codes_and_trace(tmp_path) -> None:
     assert bad.returncode == 3 and "unknown scenario" in bad.stderr, bad.stderr
     neg = _cli("check", "scenario1", "--pending-timeout", "-3")
     assert neg.returncode == 3 and "pending-timeout" in neg.stderr, neg.stderr
+
+
+def test_cli_bad_arguments_are_bad_input_not_unknown() -> None:
+    for argv in (("check", "scenario1", "--engine", "nope"), ("check", "scenario1", "--depth", "x"),
+                 ("finding", "no-such-finding"), ("frobnicate",)):
+        out = _cli(*argv)
+        assert out.returncode == 3, (argv, out.returncode, out.stderr[-300:])
+        assert "Traceback" not in out.stderr, out.stderr
+
+
+def test_cli_bfs_engine_agrees_with_bmc_on_a_planted_bug() -> None:
+    got = {}
+    for engine in ("bmc", "bfs"):
+        out = _cli("check", "bug-lock-kept-on-failure", "--engine", engine, "--depth", "12")
+        assert out.returncode == 1, (engine, out.stderr[-300:])
+        got[engine] = [ln.split()[0:3] for ln in out.stdout.splitlines() if ln.startswith("  ")][:6]
+    assert got["bmc"] == got["bfs"], got
+
+
+def test_cli_finding_replays_and_draws(tmp_path) -> None:
+    png = tmp_path / "f.png"
+    out = _cli("finding", "xenonite-fill-container-mine-promise", "--tail", "3", "--timeline", str(png))
+    assert out.returncode == 1, out.stderr[-300:]
+    assert "VIOLATED: promises_kept" in out.stdout and png.stat().st_size > 0, out.stdout[-500:]
