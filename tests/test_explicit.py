@@ -25,7 +25,8 @@ COUNT_ENTRIES = ("scenario1", "scenario3", "bug-take-delayed-resource",
                  "bug-promises-at-formulation", "scenario4")
 COUNT_DEPTH = 6
 VERDICT_RUNS = (("scenario1", 8), ("scenario3", 8), ("bug-take-delayed-resource", 7),
-                ("bug-promises-at-formulation", 4), ("bug-reject-to-formulated", 5))
+                ("bug-promises-at-formulation", 4), ("bug-reject-to-formulated", 5),
+                ("promise-late", 10))
 """Default-profile (entry, depth) pairs, BMC on each a few seconds here; the 7 of
 bug-take-delayed-resource is its violation's depth, so a violation on the last level counts."""
 SLOW_VERDICT_RUNS = tuple((e.name, e.depth) for e in CATALOGUE
