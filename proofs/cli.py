@@ -205,12 +205,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from promisecheck.proofs.trace import format_trace, read_itf, replay, step_from_itf
     doc = read_itf(args.file)
     sa = doc["#meta"].get("scenario_args") or {}
-    ns = argparse.Namespace(scenario=sa.get("scenario") or "xenonite",
-                            configuration=sa.get("configuration") or "apr2022",
-                            robots=sa.get("robots") or 3, containers=sa.get("containers") or 5,
-                            semantics=sa.get("semantics"), pending_timeout=sa.get("pending_timeout"),
-                            no_timeouts=sa.get("no_timeouts"))
-    scn = _scenario(ns)
+    if sa.get("finding"):
+        from promisecheck.proofs.findings import finding
+        scn = finding(sa["finding"]).scenario()
+    else:
+        scn = _scenario(_replay_namespace(sa))
     states = doc["states"]
     steps = [step_from_itf(scn, st["action_taken"], f"{args.file}: state {i}")
              for i, st in enumerate(states[1:], start=1)]
@@ -221,6 +220,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
         return EXIT_UNKNOWN
     print("replayed: every state matches the trace")
     return EXIT_OK
+
+
+def _replay_namespace(sa: dict) -> argparse.Namespace:
+    """The scenario arguments an ITF trace recorded, as `check` would have parsed them."""
+    return argparse.Namespace(scenario=sa.get("scenario") or "xenonite",
+                              configuration=sa.get("configuration") or "apr2022",
+                              robots=sa.get("robots") or 3, containers=sa.get("containers") or 5,
+                              semantics=sa.get("semantics"), pending_timeout=sa.get("pending_timeout"),
+                              no_timeouts=sa.get("no_timeouts"))
 
 
 # ------------------------------------------------------------------------------------ formula, pddl
@@ -287,8 +295,8 @@ def cmd_finding(args: argparse.Namespace) -> int:
     print(format_trace(scn, found.states, found.steps, f"{f.property}: {found.message}",
                        tail=args.tail))
     if args.trace:
-        sa = {"scenario": "xenonite", "configuration": f.configuration, "robots": f.robots,
-              "containers": f.containers}
+        sa = {"scenario": "xenonite", "finding": f.name, "configuration": f.configuration,
+              "robots": f.robots, "containers": f.containers}
         doc = to_itf(scn, found.states, found.steps, f"{f.property}: {found.message}", sa)
         print(f"trace written to {write_itf(args.trace, doc)}")
     if args.timeline:

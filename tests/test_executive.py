@@ -138,3 +138,12 @@ def test_cli_finding_replays_and_draws(tmp_path) -> None:
     out = _cli("finding", "xenonite-fill-container-mine-promise", "--tail", "3", "--timeline", str(png))
     assert out.returncode == 1, out.stderr[-300:]
     assert "VIOLATED: promises_kept" in out.stdout and png.stat().st_size > 0, out.stdout[-500:]
+
+
+def test_cli_finding_trace_replays_with_its_own_scenario(tmp_path) -> None:
+    """The stalled-robot finding needs its may_stall robot: replay must rebuild that scenario."""
+    trace = tmp_path / "stall.itf.json"
+    out = _cli("finding", "xenonite-stalled-robot-deadlock", "--tail", "1", "--trace", str(trace))
+    assert out.returncode == 1 and trace.exists(), out.stderr[-300:]
+    rep = _cli("replay", str(trace))
+    assert rep.returncode == 0 and "every state matches" in rep.stdout, rep.stderr[-300:]
