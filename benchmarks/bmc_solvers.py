@@ -18,7 +18,7 @@ from promisecheck.properties.claims import PROPERTIES
 
 
 def cases(xdepth: int) -> list[tuple[str, object, int]]:
-    return [("scenario3@40", entry("scenario3").scenario(), 40),
+    return [("scenario3@20", entry("scenario3").scenario(), 20),
             ("bug-take-delayed-resource@20", entry("bug-take-delayed-resource").scenario(), 20),
             (f"xenonite-2r1c@{xdepth}", xenonite(robots=2, containers=1), xdepth)]
 
