@@ -128,10 +128,14 @@ def passing_slots(scn: Scenario, s: State, a: int) -> frozenset[int]:
 # --------------------------------------------------------------------------------------------
 
 def _from_refs(scn: Scenario, s: State, a: int, slot: Slot) -> frozenset[GoalRef]:
+    """The current goals whose own promises the formula used; an orphan (a do-not-invalidate
+    promise that outlived its goal) names no goal to wait for, even while that goal is still
+    there, finished, awaiting retraction."""
     p = slot_promised(scn, s, a, slot)
     if p.sat:
         return frozenset()
-    keys = {ref_key(q.goal): q.goal for q in visible_promises(scn, s, a)}
+    keys = {ref_key(q.goal): q.goal for q in visible_promises(scn, s, a)
+            if q not in s.agents[q.goal.agent].orphans}
     refs = {keys[k] for k in p.from_goals if k in keys}
     return frozenset(r for r in refs if _is_current(s, r))
 
