@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, replace
-from typing import Sequence
+from typing import Iterator, Sequence
 
 from hypothesis import note, strategies as st
 from hypothesis.strategies import DrawFn, SearchStrategy
@@ -120,7 +120,7 @@ def action_specs(draw: DrawFn, name: str, atoms: Atoms) -> ActionSpec:
     return ActionSpec(name, (), tuple(ConditionSpec(w, f) for w, f in conds),
                       tuple(EffectSpec(p, args, pos) for (p, args), pos in effects),
                       (lo, hi), float(max(1, lo)), may_fail=draw(st.booleans()),
-                      pending_timeout=draw(st.none() | small_times(0, 6)))
+                      pending_timeout=draw(timeouts()))
 
 
 @st.composite
@@ -226,28 +226,26 @@ def scenario_specs(draw: DrawFn, max_agents: int = 3, max_resources: int = 4,
 
     `handover=True` draws only scenarios built for the promise handover: two or more robots,
     G1 promises and locks a resource, G2 (another robot's) is formulated from G1's promise
-    and needs that resource, promises and PROMISE-r resources on; their other parts are as
-    random as always."""
+    and needs that resource, promises (replicated) and PROMISE-r resources on; their other
+    parts are as random as always."""
     robots = tuple(f"R{i + 1}" for i in range(draw(st.integers(1 + handover, max_agents))))
     resources = tuple(f"M{i + 1}" for i in range(draw(st.integers(1, max_resources))))
     atoms = draw(atom_sets(max_atoms))
     actions = tuple(draw(action_specs(f"act{i + 1}", atoms))
                     for i in range(draw(st.integers(1, max_actions))))
-    classes, owners = draw(goal_classes(robots, atoms, actions, resources, max_goal_classes,
-                                        max_plan, handover))
-    agents = tuple(AgentSpec(r, r, tuple(draw(st.lists(st.sampled_from(list(atoms.local)),
-                                                       unique=True))) if atoms.local else (),
-                             may_stall=draw(st.booleans())) for r in robots)
+    classes, owners, awaited = draw(goal_classes(robots, atoms, actions, resources,
+                                                 max_goal_classes, max_plan, handover))
+    agents = tuple(draw(agent_specs(r, atoms)) for r in robots)
     drawn = draw(st.lists(st.sampled_from(list(atoms.shared)), unique=True))
     first = next(ag for ag in agents if (owner_pred("G1"), (ag.name,)) in owners)
-    shared = initial_facts(drawn, atoms, classes[0], first, owners)
+    shared = initial_facts(drawn, atoms, classes[0], first, owners, awaited)
     end_atom = draw(st.sampled_from(list(atoms.shared)))
     end = (end_atom, end_atom in shared)
     preds = atoms.predicates + tuple(PredicateSpec(owner_pred(g.name), ("robot",))
                                      for g in classes)
     opts = draw(option_strategy if option_strategy is not None else options())
     if handover:
-        opts = replace(opts, use_promises=True, promise_resources=True)
+        opts = replace(opts, use_promises=True, replicate_promises=True, promise_resources=True)
     spec = ScenarioSpec("random", {"robot": robots, "item": atoms.items}, preds, actions,
                         classes, agents, shared, owners, draw(end_conditions(atoms, *end)),
                         opts, horizon=draw(small_times(5, MAX_TIME)), source="strategies:random")
@@ -256,15 +254,25 @@ def scenario_specs(draw: DrawFn, max_agents: int = 3, max_resources: int = 4,
 
 
 @st.composite
+def agent_specs(draw: DrawFn, robot: str, atoms: Atoms) -> AgentSpec:
+    """A robot's agent: its initial local facts, and whether it may stall (failure
+    injection)."""
+    local = draw(st.lists(st.sampled_from(list(atoms.local)), unique=True)) if atoms.local else []
+    return AgentSpec(robot, robot, tuple(local), may_stall=draw(st.booleans()))
+
+
+@st.composite
 def goal_classes(draw: DrawFn, robots: Sequence[str], atoms: Atoms,
                  actions: Sequence[ActionSpec], resources: Sequence[str], max_classes: int,
                  max_plan: int, handover: bool = False
-                 ) -> tuple[tuple[GoalClassSpec, ...], tuple[Atom, ...]]:
-    """G1.. and the static owner facts.  A class may build on an earlier class's promise
-    (see `goal_class_specs`); its owners are then other robots where there are any.  With
-    `handover`, G2 builds on G1."""
+                 ) -> tuple[tuple[GoalClassSpec, ...], tuple[Atom, ...], tuple[str, ...]]:
+    """G1.., the static owner facts, and the promised literals that classes wait for.  A
+    class may build on an earlier class's promise (see `goal_class_specs`); its owners are
+    then other robots where there are any.  With `handover`, G2 builds on G1, and the last
+    robot may not formulate G1."""
     classes: list[GoalClassSpec] = []
     owners: list[Atom] = []
+    awaited: list[str] = []
     for i in range(draw(st.integers(1 + handover, max(1 + handover, max_classes)))):
         promisers = [g for g in classes if g.promises]
         if handover and i == 1:
@@ -274,28 +282,38 @@ def goal_classes(draw: DrawFn, robots: Sequence[str], atoms: Atoms,
         g = draw(goal_class_specs(f"G{i + 1}", atoms, actions, resources, max_plan, after,
                                   handover and i <= 1))
         classes.append(g)
+        if after is not None:
+            p = after.promises[0]
+            awaited.append(literal_text((p.pred, p.terms), p.negated))
         others = [r for r in robots
                   if after is None or (owner_pred(after.name), (r,)) not in owners]
+        if handover and i == 0:
+            others = list(robots[:-1])
         who = draw(st.sets(st.sampled_from(others or list(robots)), min_size=1))
         owners += [(owner_pred(g.name), (r,)) for r in sorted(who)]
-    return tuple(classes), tuple(owners)
+    return tuple(classes), tuple(owners), tuple(awaited)
 
 
 def initial_facts(drawn: Sequence[Atom], atoms: Atoms, g: GoalClassSpec, agent: AgentSpec,
-                  static: Sequence[Atom]) -> tuple[Atom, ...]:
+                  static: Sequence[Atom], awaited: Sequence[str] = ()) -> tuple[Atom, ...]:
     """The drawn shared facts, changed in as few atoms as possible (earliest atoms first)
-    so that `agent` can formulate `g` at time 0; unchanged when no choice of facts does it
-    (the precondition is contradictory, or needs local facts the agent lacks)."""
-    base = frozenset(drawn)
-    pre = ground(parse_formula(g.precondition, source="strategies"),
-                 {"robot": (agent.name,), "item": atoms.items}, {"?r": agent.name})
+    so that `agent` can formulate `g` at time 0 and, where that also works, the `awaited`
+    literals (what other classes wait to be promised) are false; unchanged when `g` cannot
+    be formulated by any choice of facts (its precondition is contradictory, or needs local
+    facts the agent lacks)."""
     world = frozenset(agent.local_facts) | frozenset(static)
-    for k in range(len(atoms.shared) + 1):
-        for flip in itertools.combinations(atoms.shared, k):
-            facts = base.symmetric_difference(flip)
-            if holds(pre, facts | world):
-                return tuple(sorted(facts))
-    return tuple(sorted(base))
+    binding = {"?r": agent.name}
+    objects = {"robot": (agent.name,), "item": atoms.items}
+    pre = ground(parse_formula(g.precondition, source="strategies"), objects, binding)
+    waits = [ground(parse_formula(w, source="strategies"), objects) for w in awaited]
+    for need in (lambda f: holds(pre, f) and not any(holds(w, f) for w in waits),
+                 lambda f: holds(pre, f)):
+        for k in range(len(atoms.shared) + 1):
+            for flip in itertools.combinations(atoms.shared, k):
+                facts = frozenset(drawn).symmetric_difference(flip)
+                if need(facts | world):
+                    return tuple(sorted(facts))
+    return tuple(sorted(drawn))
 
 
 @st.composite
@@ -320,7 +338,7 @@ class Reached:
     state: State
     path: tuple[tuple[Step, State], ...]
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[object]:
         """Unpacks as (scn, state, path)."""
         return iter((self.scn, self.state, self.path))
 
@@ -401,5 +419,6 @@ def _goal_line(g: GoalClassSpec, owners: dict[str, list[str]]) -> str:
 
 
 __all__ = ["scenario_specs", "scenarios", "reachable_states", "describe_spec", "Reached",
-           "atom_sets", "formulas", "literals", "action_specs", "promise_specs", "plan_specs",
-           "goal_class_specs", "options", "owner_pred", "MAX_TIME"]
+           "Atoms", "atom_sets", "formulas", "literals", "action_specs", "promise_specs",
+           "plan_specs", "goal_class_specs", "goal_classes", "agent_specs", "options",
+           "initial_facts", "end_conditions", "owner_pred", "MAX_TIME"]

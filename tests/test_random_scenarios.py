@@ -15,22 +15,27 @@ from typing import Iterator
 
 import pytest
 import z3
-from hypothesis import HealthCheck, given, note, settings, strategies as st
+from hypothesis import HealthCheck, Phase, find, given, note, settings, strategies as st
 
 from promisecheck.encodings.agree import z3_successors
 from promisecheck.encodings.layout import encode_state, state_equals
 from promisecheck.encodings.transition import Encoding
-from promisecheck.model.executive import initial_state, successors
+from promisecheck.model.executive import STEP_NAMES, initial_state, successors
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.simulate import Run, simulate
 from promisecheck.model.state import State, Step
-from promisecheck.model.strategies import Reached, reachable_states, scenarios
+from promisecheck.model.strategies import Reached, describe_spec, reachable_states, scenarios
 from promisecheck.properties.claims import CLAIMS, PROPERTIES, check_run
 from promisecheck.proofs.bmc import HOLDS_TO_DEPTH, VIOLATED, bmc
 from promisecheck.proofs.trace import replay
 
 SMALL = dict(max_goal_classes=3)
 """Default-profile scenario sizes: up to 3 agents, 4 resources, 3 goal classes."""
+
+
+def mixed(**sizes: object) -> st.SearchStrategy[Scenario]:
+    """Plain random scenarios and ones built for the promise handover (acquire_delayed)."""
+    return st.one_of(scenarios(**sizes), scenarios(handover=True, **sizes))
 
 
 def examples(n: int) -> settings:
@@ -55,26 +60,52 @@ def _one_step_agreement(reached: Reached) -> None:
     enc = Encoding(scn)
     COUNTS["agreement scenarios"] += 1
     for i, s in enumerate([initial_state(scn)] + [s for _, s in path]):
-        got = z3_successors(enc, s)
-        want = set(successors(scn, s))
-        COUNTS["agreement states"] += 1
-        COUNTS["agreement successors"] += len(want)
-        COUNTS.update(f"kind {st.name}" for st, _ in want)
-        diff = sorted(st.label(scn.agents) for st, _ in got ^ want)
-        assert got == want, (f"state {i} of the walk, t={s.now}", diff)
+        _agree_at(enc, s, f"state {i} of the walk")
 
 
-@examples(40)
-@given(reachable_states(scenarios(**SMALL), max_steps=12))
+def _agree_at(enc: Encoding, s: State, where: str) -> None:
+    got = z3_successors(enc, s)
+    want = set(successors(enc.scn, s))
+    COUNTS["agreement states"] += 1
+    COUNTS["agreement successors"] += len(want)
+    COUNTS.update(f"kind {st.name}" for st, _ in want)
+    diff = sorted(st.label(enc.scn.agents) for st, _ in got ^ want)
+    assert got == want, (f"{where}, t={s.now}", diff)
+
+
+@examples(30)
+@given(reachable_states(mixed(**SMALL), max_steps=16))
 def test_one_step_agreement(reached: Reached) -> None:
     _one_step_agreement(reached)
 
 
 @pytest.mark.slow
 @examples(300)
-@given(reachable_states(scenarios(), max_steps=30))
+@given(reachable_states(mixed(), max_steps=30))
 def test_one_step_agreement_full_size(reached: Reached) -> None:
     _one_step_agreement(reached)
+
+
+def _enabling(reached: Reached, kind: str) -> State | None:
+    """The first state of the walk in which a step of `kind` is enabled."""
+    scn = reached.scn
+    for s in [initial_state(scn)] + [s for _, s in reached.path]:
+        if any(st.name == kind for st, _ in successors(scn, s)):
+            return s
+    return None
+
+
+@pytest.mark.parametrize("kind", STEP_NAMES)
+def test_one_step_agreement_where_each_kind_is_enabled(kind: str) -> None:
+    """Random walks are unlikely to reach every step kind (acquire_delayed needs a promise,
+    a handover and a release), so search for a state enabling `kind` and compare there.
+    The search is derandomized so that finding one is reproducible, not luck."""
+    search = settings(phases=[Phase.generate], max_examples=5000, database=None,
+                      derandomize=True, deadline=None, suppress_health_check=list(HealthCheck))
+    reached = find(reachable_states(mixed(**SMALL), max_steps=30),
+                   lambda r: _enabling(r, kind) is not None, settings=search)
+    where = f"a state enabling {kind} of\n{describe_spec(reached.scn.spec)}\n"
+    _agree_at(Encoding(reached.scn), _enabling(reached, kind), where)
 
 
 # ============================================================================ trace inclusion
@@ -105,14 +136,14 @@ def _run_is_a_path(scn: Scenario, seed: int, length: int) -> None:
 
 
 @examples(15)
-@given(scn=scenarios(**SMALL), seed=st.integers(0, 10_000))
+@given(scn=mixed(**SMALL), seed=st.integers(0, 10_000))
 def test_simulated_runs_are_paths_of_the_encoding(scn: Scenario, seed: int) -> None:
     _run_is_a_path(scn, seed, 20)
 
 
 @pytest.mark.slow
 @examples(100)
-@given(scn=scenarios(), seed=st.integers(0, 10_000))
+@given(scn=mixed(), seed=st.integers(0, 10_000))
 def test_simulated_runs_are_paths_of_the_encoding_full_size(scn: Scenario, seed: int) -> None:
     _run_is_a_path(scn, seed, 60)
 
@@ -198,14 +229,14 @@ def _depth_of(scn: Scenario, run: Run, name: str, i: int) -> int:
     return i if state_hit else i + 1
 
 
-@examples(15)
-@given(scn=scenarios(**SMALL), depth=st.integers(0, 5), seed=st.integers(0, 10_000))
+@examples(20)
+@given(scn=mixed(**SMALL), depth=st.sampled_from(range(3, 7)), seed=st.integers(0, 10_000))
 def test_bmc_agrees_with_the_executive(scn: Scenario, depth: int, seed: int) -> None:
     _bmc_matches_the_executive(scn, depth, seed)
 
 
 @pytest.mark.slow
 @examples(60)
-@given(scn=scenarios(), depth=st.integers(0, 8), seed=st.integers(0, 10_000))
+@given(scn=mixed(), depth=st.sampled_from(range(3, 10)), seed=st.integers(0, 10_000))
 def test_bmc_agrees_with_the_executive_full_size(scn: Scenario, depth: int, seed: int) -> None:
     _bmc_matches_the_executive(scn, depth, seed)

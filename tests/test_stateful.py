@@ -418,7 +418,7 @@ def runs(n: int, steps: int) -> settings:
 
 
 def test_catalogue_machine() -> None:
-    run_state_machine_as_test(CatalogueMachine, settings=runs(12, 40))
+    run_state_machine_as_test(CatalogueMachine, settings=runs(20, 40))
 
 
 def test_random_machine() -> None:
