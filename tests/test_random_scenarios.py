@@ -20,8 +20,11 @@ from hypothesis import HealthCheck, Phase, find, given, note, settings, strategi
 from promisecheck.encodings.agree import z3_successors
 from promisecheck.encodings.layout import encode_state, state_equals
 from promisecheck.encodings.transition import Encoding
-from promisecheck.model.executive import STEP_NAMES, initial_state, successors
-from promisecheck.model.scenario import Scenario
+from promisecheck.model.executive import STEP_NAMES, apply_step, initial_state, successors
+from promisecheck.model.scenario import (
+    ActionSpec, AgentSpec, EffectSpec, GoalClassSpec, Options, PlanSpec, PredicateSpec, PromiseSpec,
+    Scenario, ScenarioSpec, compile_scenario,
+)
 from promisecheck.model.simulate import Run, simulate
 from promisecheck.model.state import State, Step
 from promisecheck.model.strategies import Reached, describe_spec, reachable_states, scenarios
@@ -240,3 +243,36 @@ def test_bmc_agrees_with_the_executive(scn: Scenario, depth: int, seed: int) -> 
 @given(scn=mixed(), depth=st.sampled_from(range(3, 10)), seed=st.integers(0, 10_000))
 def test_bmc_agrees_with_the_executive_full_size(scn: Scenario, depth: int, seed: int) -> None:
     _bmc_matches_the_executive(scn, depth, seed)
+
+
+# ============================================================================ found bugs
+def _sat_with_a_tied_promise() -> Scenario:
+    """Shrunk from a RandomMachineFullSize failure (tests/test_stateful.py).  Paper semantics:
+    R1's G1 promises (q X) valid now; R2's G2 precondition (or (q X) (not (p X))) holds, and
+    the `or`'s From ties between the promised (q X) and the true (not (p X))."""
+    act = ActionSpec("act1", (), (), (EffectSpec("q", ("X",), True),), (1, 1))
+
+    def goal(name: str, pre: str, promises: tuple[PromiseSpec, ...]) -> GoalClassSpec:
+        return GoalClassSpec(name, name, (("?r", "robot"),), f"(and (may-{name.lower()} ?r) {pre})",
+                             None, 5, ("M1",), promises, (PlanSpec((("act1", ()),)),))
+    preds = tuple(PredicateSpec(n, (t,)) for n, t in
+                  (("p", "item"), ("q", "item"), ("may-g1", "robot"), ("may-g2", "robot")))
+    spec = ScenarioSpec(
+        "sat-with-a-tied-promise", {"robot": ("R1", "R2"), "item": ("X",)}, preds, (act,),
+        (goal("G1", "(not (p X))", (PromiseSpec("q", ("X",), False, 0),)),
+         goal("G2", "(or (q X) (not (p X)))", ())),
+        (AgentSpec("R1", "R1"), AgentSpec("R2", "R2")), (),
+        (("may-g1", ("R1",)), ("may-g2", ("R2",))), "(q X)", Options(semantics="paper"),
+        horizon=10)
+    return compile_scenario(spec)
+
+
+@pytest.mark.xfail(strict=True, reason="encodings/transition.py commit_values sets from_cur "
+                   "for a satisfied precondition; executive._from_refs names no goal then")
+def test_a_satisfied_precondition_names_no_promiser() -> None:
+    scn = _sat_with_a_tied_promise()
+    s = initial_state(scn)
+    for st in (Step("formulate_goals", 0, (("goal", 0),)), Step("request_locks", 0),
+               Step("dispatch_goal", 0)):
+        s = apply_step(scn, s, st)
+    _agree_at(Encoding(scn), s, "R2 formulating G2 while G1's promise is valid now")
