@@ -418,7 +418,7 @@ class Encoding:
         zp = self.slot_promised(v, a, s)
         fg = {b: _or(c for k, c in zp.from_goals.items() if k[0] == "cur" and k[1] == b)
               for b in range(self.n)}
-        current = {b: z3.And(fg[b], self.promising(v, b)) for b in range(self.n)}
+        current = {b: z3.And(z3.Not(zp.sat), fg[b], self.promising(v, b)) for b in range(self.n)}
         u: Updates = {f"has_goal{a}": z3.BoolVal(True), f"gslot{a}": _bv(s, self.lay.slot_bits),
                       f"gfat{a}": fat, f"gdat{a}": _bv(NONE_TIME), f"gpb{a}": z3.Not(zp.sat),
                       f"gpfrom{a}": z3.If(z3.Or(zp.sat, z3.Not(zp.from_.has)), _bv(NONE_TIME), zp.from_.t),

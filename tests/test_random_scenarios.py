@@ -267,9 +267,10 @@ def _sat_with_a_tied_promise() -> Scenario:
     return compile_scenario(spec)
 
 
-@pytest.mark.xfail(strict=True, reason="encodings/transition.py commit_values sets from_cur "
-                   "for a satisfied precondition; executive._from_refs names no goal then")
 def test_a_satisfied_precondition_names_no_promiser() -> None:
+    """Found by the random stateful machine (paper semantics, a satisfied `or` whose From ties
+    with a promised disjunct): the encoding named the promiser as a from-goal, the executive
+    none.  Fixed in encodings/transition.py commit_values."""
     scn = _sat_with_a_tied_promise()
     s = initial_state(scn)
     for st in (Step("formulate_goals", 0, (("goal", 0),)), Step("request_locks", 0),
