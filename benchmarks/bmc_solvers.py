@@ -11,8 +11,8 @@ import argparse
 import statistics
 import time
 
-from promisecheck.model.catalogue import entry
-from promisecheck.model.xenonite import xenonite
+from promisecheck.scenarios.catalogue import entry
+from promisecheck.scenarios.xenonite import xenonite
 from promisecheck.proofs.bmc import SOLVERS, bmc
 from promisecheck.properties.claims import PROPERTIES
 

@@ -45,12 +45,12 @@ class ZPromised:
     until_goals: Goals
 
 
-def _all(conds: Iterable[z3.BoolRef]) -> z3.BoolRef:
+def z3_all(conds: Iterable[z3.BoolRef]) -> z3.BoolRef:
     conds = list(conds)
     return z3.BoolVal(True) if not conds else conds[0] if len(conds) == 1 else z3.And(conds)
 
 
-def _any(conds: Iterable[z3.BoolRef]) -> z3.BoolRef:
+def z3_any(conds: Iterable[z3.BoolRef]) -> z3.BoolRef:
     conds = list(conds)
     return z3.BoolVal(False) if not conds else conds[0] if len(conds) == 1 else z3.Or(conds)
 
@@ -62,14 +62,14 @@ def _absent(width: int) -> OptTime:
 def _first_min(times: Sequence[OptTime], width: int) -> tuple[OptTime, list[z3.BoolRef]]:
     """The minimum of the present times, and wins[i] = i is the first present minimal one:
     wins[i] = has_i ∧ ∀j<i ¬(has_j ∧ t_j ≤ t_i) ∧ ∀j>i ¬(has_j ∧ t_j < t_i)."""
-    wins = [_all([a.has]
+    wins = [z3_all([a.has]
                  + [z3.Not(z3.And(b.has, z3.ULE(b.t, a.t))) for b in times[:i]]
                  + [z3.Not(z3.And(b.has, z3.ULT(b.t, a.t))) for b in times[i + 1:]])
             for i, a in enumerate(times)]
     t: z3.BitVecRef = z3.BitVecVal(0, width)
     for win, time in reversed(list(zip(wins, times))):
         t = z3.If(win, time.t, t)
-    return OptTime(_any(x.has for x in times), t), wins
+    return OptTime(z3_any(x.has for x in times), t), wins
 
 
 def _max(times: Sequence[OptTime], width: int) -> OptTime:
@@ -88,7 +88,7 @@ def _collect(guard: z3.BoolRef,
     for cond, part in parts:
         for key, member in part.items():
             found.setdefault(key, []).append(z3.And(cond, member))
-    return {key: z3.And(guard, _any(members)) for key, members in found.items()}
+    return {key: z3.And(guard, z3_any(members)) for key, members in found.items()}
 
 
 def _swap(p: ZPromised) -> ZPromised:
@@ -162,12 +162,12 @@ def _cx_atom(b: _Builder, g: GAtom, kids: list[ZPromised]) -> ZPromised:
 def _cx_and(b: _Builder, g: GAnd, kids: list[ZPromised]) -> ZPromised:
     """F: ¬sat ∧ every unsat kid has F: max over them, FG = all their FGs.
     U: sat ∧ kids ≠ ∅ ∧ every kid has U: min, UG = that of the first minimal kid."""
-    sat = _all(k.sat for k in kids)
-    f_has = z3.And(z3.Not(sat), _all(z3.Or(k.sat, k.from_.has) for k in kids))
+    sat = z3_all(k.sat for k in kids)
+    f_has = z3.And(z3.Not(sat), z3_all(z3.Or(k.sat, k.from_.has) for k in kids))
     f_t = _max([OptTime(z3.Not(k.sat), k.from_.t) for k in kids], b.width).t
     fg = _collect(f_has, [(z3.Not(k.sat), k.from_goals) for k in kids])
     low, wins = _first_min([k.until for k in kids], b.width)
-    u_has = _all([sat, z3.BoolVal(bool(kids))] + [k.until.has for k in kids])
+    u_has = z3_all([sat, z3.BoolVal(bool(kids))] + [k.until.has for k in kids])
     ug = _collect(u_has, zip(wins, (k.until_goals for k in kids)))
     return ZPromised(sat, OptTime(f_has, f_t), OptTime(u_has, low.t), fg, ug)
 
@@ -175,11 +175,11 @@ def _cx_and(b: _Builder, g: GAnd, kids: list[ZPromised]) -> ZPromised:
 def _cx_or(b: _Builder, g: GOr, kids: list[ZPromised]) -> ZPromised:
     """F: ¬sat: min over the kids with F, FG = that of the first minimal kid.
     U: sat ∧ every sat kid has U: max over them, UG = UGs of the unsat kids with U (bug)."""
-    sat = _any(k.sat for k in kids)
+    sat = z3_any(k.sat for k in kids)
     low, wins = _first_min([k.from_ for k in kids], b.width)
     f_has = z3.And(z3.Not(sat), low.has)
     fg = _collect(f_has, zip(wins, (k.from_goals for k in kids)))
-    u_has = z3.And(sat, _all(z3.Or(z3.Not(k.sat), k.until.has) for k in kids))
+    u_has = z3.And(sat, z3_all(z3.Or(z3.Not(k.sat), k.until.has) for k in kids))
     u_t = _max([OptTime(k.sat, k.until.t) for k in kids], b.width).t
     ug = _collect(u_has, [(z3.And(z3.Not(k.sat), k.until.has), k.until_goals) for k in kids])
     return ZPromised(sat, OptTime(f_has, low.t), OptTime(u_has, u_t), fg, ug)
@@ -187,7 +187,7 @@ def _cx_or(b: _Builder, g: GOr, kids: list[ZPromised]) -> ZPromised:
 
 def _cx_quantifier(b: _Builder, g: GForall | GExists, kids: list[ZPromised]) -> ZPromised:
     """Never promised (§5.3)."""
-    return _unpromised(b, (_all if isinstance(g, GForall) else _any)(k.sat for k in kids))
+    return _unpromised(b, (z3_all if isinstance(g, GForall) else z3_any)(k.sat for k in kids))
 
 
 def _cx_eq(b: _Builder, g: GEq, kids: list[ZPromised]) -> ZPromised:
@@ -222,10 +222,10 @@ def _paper_eq(b: _Builder, g: GEq, kids: list[ZPromised]) -> ZPromised:
 def _paper_and(b: _Builder, g: GNode, kids: list[ZPromised]) -> ZPromised:
     """From = max From if every kid has one (now if no kids), goals of every kid;
     Until = min over the present Untils, goals of the first minimal kid."""
-    sat = _all(k.sat for k in kids)
+    sat = z3_all(k.sat for k in kids)
     if not kids:
         return ZPromised(sat, OptTime(z3.BoolVal(True), b.now), _absent(b.width), {}, {})
-    f_has = _all(k.from_.has for k in kids)
+    f_has = z3_all(k.from_.has for k in kids)
     fg = _collect(f_has, [(z3.BoolVal(True), k.from_goals) for k in kids])
     low, wins = _first_min([k.until for k in kids], b.width)
     ug = _collect(low.has, zip(wins, (k.until_goals for k in kids)))

@@ -129,8 +129,8 @@ class StateVars:
         b = lambda name: z3.Bool(f"{name}@{i}")  # noqa: E731
         self.now = bv("now", T)
         self.ended = b("ended")
-        self.fact = {x: b(f"fact{_atom_name(x)}") for x in lay.shared_atoms}
-        self.local = [{x: b(f"local{a}{_atom_name(x)}") for x in lay.local_atoms[a]} for a in range(n)]
+        self.fact = {x: b(f"fact{atom_name(x)}") for x in lay.shared_atoms}
+        self.local = [{x: b(f"local{a}{atom_name(x)}") for x in lay.local_atoms[a]} for a in range(n)]
         self.phase = [bv(f"phase{a}", 3) for a in range(n)]
         self.cycle_start = [bv(f"cycle_start{a}", T) for a in range(n)]
         self.burst_at = [bv(f"burst_at{a}", T) for a in range(n)]
@@ -163,10 +163,10 @@ class StateVars:
         """Every variable by its base name (without @i): the frame is over exactly these."""
         out: dict[str, z3.ExprRef] = {"now": self.now, "ended": self.ended}
         for k, v in self.fact.items():
-            out[f"fact{_atom_name(k)}"] = v
+            out[f"fact{atom_name(k)}"] = v
         for a, d in enumerate(self.local):
             for k, v in d.items():
-                out[f"local{a}{_atom_name(k)}"] = v
+                out[f"local{a}{atom_name(k)}"] = v
         for name in ("phase", "cycle_start", "burst_at", "has_goal", "gslot", "gmode", "gout",
                      "gfat", "gdat", "gpb", "gpfrom", "variant", "pos", "running", "ends_at",
                      "waiting"):
@@ -189,7 +189,7 @@ class StateVars:
         return out
 
 
-def _atom_name(x: Atom) -> str:
+def atom_name(x: Atom) -> str:
     return "(" + " ".join((x[0],) + tuple(x[1])) + ")"
 
 
@@ -211,10 +211,10 @@ def encode_state(lay: Layout, s: State) -> dict[str, object]:
     n = len(scn.agents)
     out: dict[str, object] = {"now": s.now, "ended": s.ended}
     for x in lay.shared_atoms:
-        out[f"fact{_atom_name(x)}"] = x in s.shared_facts
+        out[f"fact{atom_name(x)}"] = x in s.shared_facts
     for a, ag in enumerate(s.agents):
         for x in lay.local_atoms[a]:
-            out[f"local{a}{_atom_name(x)}"] = x in ag.local_facts
+            out[f"local{a}{atom_name(x)}"] = x in ag.local_facts
         out[f"phase{a}"] = int(ag.phase)
         out[f"cycle_start{a}"] = _t(ag.cycle_start)
         out[f"burst_at{a}"] = _t(ag.burst_at)
@@ -273,14 +273,14 @@ def decode_state(lay: Layout, val: Mapping[str, object]) -> State:
     n = len(scn.agents)
     agents = []
     for a in range(n):
-        local = frozenset(x for x in lay.local_atoms[a] if val[f"local{a}{_atom_name(x)}"])
+        local = frozenset(x for x in lay.local_atoms[a] if val[f"local{a}{atom_name(x)}"])
         cands = frozenset(sl for sl in scn.agent_slots[a] if val[f"cand{a}_{sl}"])
         orphans = frozenset(_decode_orphan(lay, val, a, key) for key in lay.orphan_keys[a]
                             if val[f"orph{a}_{key[0]}_{key[1]}"])
         agents.append(AgentState(Phase(int(val[f"phase{a}"])), _untime(int(val[f"cycle_start{a}"])),
                                  _untime(int(val[f"burst_at{a}"])), cands, _decode_goal(lay, val, a),
                                  local, orphans))
-    facts = frozenset(x for x in lay.shared_atoms if val[f"fact{_atom_name(x)}"])
+    facts = frozenset(x for x in lay.shared_atoms if val[f"fact{atom_name(x)}"])
     locks = frozenset((r, int(val[f"owner_{r}"])) for r in scn.resources
                       if int(val[f"owner_{r}"]) < n)
     return State(int(val["now"]), facts, tuple(agents), locks, frozenset(), bool(val["ended"]))

@@ -14,9 +14,9 @@ from typing import Callable, Iterable, Mapping
 import z3
 
 from promisecheck.encodings.formula_z3 import ZPromise, z3_formulable, z3_promised_times
-from promisecheck.encodings.formula_z3 import _all as _and, _any as _or  # one definition
+from promisecheck.encodings.formula_z3 import z3_all as _and, z3_any as _or
 from promisecheck.encodings.layout import (
-    NO_PLAN, NONE_TIME, TIME_BITS, Layout, StateVars, Unsupported, _atom_name, encode_state,
+    NO_PLAN, NONE_TIME, TIME_BITS, Layout, StateVars, Unsupported, atom_name, encode_state,
 )
 from promisecheck.model.executive import PROGRESS_STEPS, initial_state
 from promisecheck.model.formula import Atom, GAnd, GAtom, GEq, GExists, GForall, GNode, GNot, GOr
@@ -560,9 +560,9 @@ class Encoding:
                 dels.setdefault(x, []).append(here)
         for x in set(adds) | set(dels):
             if x in v.fact:
-                name, old = f"fact{_atom_name(x)}", v.fact[x]
+                name, old = f"fact{atom_name(x)}", v.fact[x]
             elif x in v.local[a]:
-                name, old = f"local{a}{_atom_name(x)}", v.local[a][x]
+                name, old = f"local{a}{atom_name(x)}", v.local[a][x]
             else:
                 continue
             u[name] = z3.Or(z3.And(old, z3.Not(_or(dels.get(x, [])))), _or(adds.get(x, [])))

@@ -27,7 +27,7 @@ from typing import Callable, Iterator
 import networkx as nx
 import z3
 
-from promisecheck.encodings.formula_z3 import _any as _or  # one definition of the z3 helpers
+from promisecheck.encodings.formula_z3 import z3_any as _or
 from promisecheck.encodings.layout import Unsupported, decode_state, encode_state, model_values, state_equals
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model.errors import InputError, PromisecheckError

@@ -12,7 +12,7 @@ from typing import Callable
 import networkx as nx
 import z3
 
-from promisecheck.encodings.formula_z3 import _all as _and, _any as _or  # one definition
+from promisecheck.encodings.formula_z3 import z3_all as _and, z3_any as _or
 from promisecheck.encodings.layout import NONE_TIME
 from promisecheck.encodings.transition import STEP_KINDS, Encoding, z3_holds
 from promisecheck.model.executive import (

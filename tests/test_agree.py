@@ -13,10 +13,10 @@ import pytest
 import z3
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from promisecheck.encodings.agree import z3_successors
+from promisecheck.testing.agree import z3_successors
 from promisecheck.encodings.layout import decode_state, encode_state, state_equals
 from promisecheck.encodings.transition import Encoding
-from promisecheck.model.catalogue import CATALOGUE, entry
+from promisecheck.scenarios.catalogue import CATALOGUE, entry
 from promisecheck.model.executive import initial_state, successors
 from promisecheck.model.simulate import simulate
 
@@ -66,7 +66,7 @@ def test_simulated_runs_are_paths_of_the_encoding(name: str, seed: int) -> None:
 
 def test_xenonite_small_states_agree() -> None:
     """Xenonite itself (2 robots, 1 container): sampled states of one run."""
-    from promisecheck.model.xenonite import xenonite
+    from promisecheck.scenarios.xenonite import xenonite
     enc = Encoding(xenonite(robots=2, containers=1))
     run = simulate(enc.scn, 3, max_steps=120)
     for s in run.states[::20]:

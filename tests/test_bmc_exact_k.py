@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from promisecheck.model.catalogue import Mini, mini_spec
+from promisecheck.scenarios.catalogue import Mini, mini_spec
 from promisecheck.model.scenario import compile_scenario
 from promisecheck.proofs.bmc import HOLDS_TO_DEPTH, VIOLATED, bmc
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from promisecheck.model.catalogue import CATALOGUE, Entry
+from promisecheck.scenarios.catalogue import CATALOGUE, Entry
 from promisecheck.properties.claims import PROPERTIES, check_run
 from promisecheck.proofs.bmc import HOLDS_TO_DEPTH, VIOLATED, bmc
 from promisecheck.proofs.trace import replay

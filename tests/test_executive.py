@@ -7,12 +7,12 @@ import sys
 
 import pytest
 
-from promisecheck.model.catalogue import entry
+from promisecheck.scenarios.catalogue import entry
 from promisecheck.model.errors import IllegalStep, InputError
 from promisecheck.model.executive import apply_step, enabled_steps, initial_state
 from promisecheck.model.simulate import goal_intervals, simulate
 from promisecheck.model.state import Step
-from promisecheck.model.xenonite import xenonite
+from promisecheck.scenarios.xenonite import xenonite
 
 
 def _families(run, agent):
@@ -88,7 +88,7 @@ def test_bad_input_is_a_clear_error() -> None:
 
 
 def _cli(*args: str, stdin: str = "") -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "promisecheck.proofs.cli", *args], input=stdin,
+    return subprocess.run([sys.executable, "-m", "promisecheck.cli.main", *args], input=stdin,
                           capture_output=True, text=True, timeout=300)
 
 

@@ -9,7 +9,7 @@ from dataclasses import replace
 
 import pytest
 
-from promisecheck.model.catalogue import CATALOGUE, Mini, entry, mini_spec
+from promisecheck.scenarios.catalogue import CATALOGUE, Mini, entry, mini_spec
 from promisecheck.model.scenario import Scenario, compile_scenario
 from promisecheck.model.state import Step
 from promisecheck.properties.claims import PROPERTIES, check_run

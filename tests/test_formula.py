@@ -1,4 +1,4 @@
-"""Tests of model/formula.py and model/formula_cli.py against cx-semantics.md §5 and §6."""
+"""Tests of model/formula.py and cli/formula.py against cx-semantics.md §5 and §6."""
 from __future__ import annotations
 
 import json
@@ -13,7 +13,7 @@ from promisecheck.model.formula import (
     And, CxTracker, Equals, Exists, Forall, GAnd, GAtom, GEq, GExists, GForall, GNode, GNot, GOr,
     Imply, Not, Or, Pred, Promised, PromiseView, atoms, check_predicates, formulable,
     free_variables, ground, holds, make_atom, parse_formula, promised_times, substitute, to_pddl)
-from promisecheck.model.formula_cli import answer, answer_text, load_json
+from promisecheck.cli.formula import answer, answer_text, load_json
 
 NOW = 1000
 AGENT = "WALL-E"

@@ -1,4 +1,4 @@
-"""The executive and the encoding are the same system, on random scenarios (model/strategies.py).
+"""The executive and the encoding are the same system, on random scenarios (testing/strategies.py).
 
 One-step agreement: at a reachable state the executive's labelled successors equal those z3
 enumerates from the transition relation.  Trace inclusion: every simulated run is a path of
@@ -17,7 +17,7 @@ import pytest
 import z3
 from hypothesis import HealthCheck, Phase, find, given, note, settings, strategies as st
 
-from promisecheck.encodings.agree import z3_successors
+from promisecheck.testing.agree import z3_successors
 from promisecheck.encodings.layout import encode_state, state_equals
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model.executive import STEP_NAMES, apply_step, initial_state, successors
@@ -27,7 +27,7 @@ from promisecheck.model.scenario import (
 )
 from promisecheck.model.simulate import Run, simulate
 from promisecheck.model.state import State, Step
-from promisecheck.model.strategies import Reached, describe_spec, reachable_states, scenarios
+from promisecheck.testing.strategies import Reached, describe_spec, reachable_states, scenarios
 from promisecheck.properties.claims import CLAIMS, PROPERTIES, check_run
 from promisecheck.proofs.bmc import HOLDS_TO_DEPTH, VIOLATED, bmc
 from promisecheck.proofs.trace import replay

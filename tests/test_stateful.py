@@ -26,10 +26,10 @@ from hypothesis.stateful import (
     RuleBasedStateMachine, initialize, invariant, precondition, rule, run_state_machine_as_test,
 )
 
-from promisecheck.encodings.agree import z3_successors
+from promisecheck.testing.agree import z3_successors
 from promisecheck.encodings.layout import encode_state, state_equals
 from promisecheck.encodings.transition import Encoding
-from promisecheck.model.catalogue import CATALOGUE, Entry
+from promisecheck.scenarios.catalogue import CATALOGUE, Entry
 from promisecheck.model.executive import (
     GUARDS, STEP_NAMES, apply_step, can_acquire_delayed, can_advance_time, can_end_scenario,
     can_formulate_goals, can_retry_next_child, can_start_action, can_stall_agent,
@@ -37,7 +37,7 @@ from promisecheck.model.executive import (
 )
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State, Step
-from promisecheck.model.strategies import scenarios
+from promisecheck.testing.strategies import scenarios
 from promisecheck.properties.claims import CLAIMS, PROPERTIES, Claim
 from promisecheck.proofs.trace import format_trace
 

@@ -22,9 +22,10 @@ from hypothesis import HealthCheck, find, settings
 from hypothesis import strategies as st
 from hypothesis.errors import NoSuchExample
 
-from promisecheck.encodings import agree, formula_z3, layout, transition
+from promisecheck.encodings import formula_z3, layout, transition
+from promisecheck.testing import agree
 from promisecheck.model import executive, formula, simulate
-from promisecheck.model.catalogue import Mini, entry, mini_spec
+from promisecheck.scenarios.catalogue import Mini, entry, mini_spec
 from promisecheck.model.formula import GNode
 from promisecheck.model.scenario import Options, Scenario, compile_scenario
 from promisecheck.proofs import bmc

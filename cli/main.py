@@ -23,8 +23,8 @@ EXIT_OK, EXIT_VIOLATED, EXIT_UNKNOWN, EXIT_INPUT = 0, 1, 2, 3
 def _scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
     """xenonite (with --configuration/--robots/--containers) or a catalogue entry."""
     from dataclasses import replace
-    from promisecheck.model.catalogue import entry
-    from promisecheck.model.xenonite import xenonite, xenonite_spec
+    from promisecheck.scenarios.catalogue import entry
+    from promisecheck.scenarios.xenonite import xenonite, xenonite_spec
     from promisecheck.model.scenario import compile_scenario
     if args.scenario == "xenonite":
         spec = xenonite_spec(args.configuration, args.robots, args.containers, promises)
@@ -56,7 +56,7 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
 # ------------------------------------------------------------------------------------ simulate
 def cmd_simulate(args: argparse.Namespace) -> int:
     from promisecheck.model.simulate import simulate, summary
-    from promisecheck.model.timeline import draw_timeline
+    from promisecheck.cli.timeline import draw_timeline
     from promisecheck.model.executive import apply_step
     results = {}
     runs = {}
@@ -112,7 +112,7 @@ def _stepper(args: argparse.Namespace, record: list[dict]):
     from promisecheck.model.executive import apply_step
     if not args.planner:
         return apply_step, None
-    from promisecheck.model.planning import make_expander
+    from promisecheck.planning.expander import make_expander
     expander = make_expander(args.planner, timeout=args.planner_timeout, record=record)
     return partial(apply_step, expander=expander), expander
 
@@ -170,7 +170,7 @@ def cmd_check(args: argparse.Namespace) -> int:
             print(f"trace written to {write_itf(args.trace, doc)}")
         if args.timeline:
             from promisecheck.model.simulate import Run
-            from promisecheck.model.timeline import draw_timeline
+            from promisecheck.cli.timeline import draw_timeline
             run = Run(scn, cx.states, cx.steps, status=f"violates {v.property}")
             print(f"timeline written to {draw_timeline(run, args.timeline)}")
     return code
@@ -206,7 +206,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     doc = read_itf(args.file)
     sa = doc["#meta"].get("scenario_args") or {}
     if sa.get("finding"):
-        from promisecheck.proofs.findings import finding
+        from promisecheck.scenarios.findings import finding
         scn = finding(sa["finding"]).scenario()
     else:
         scn = _scenario(_replay_namespace(sa))
@@ -233,7 +233,7 @@ def _replay_namespace(sa: dict) -> argparse.Namespace:
 
 # ------------------------------------------------------------------------------------ formula, pddl
 def cmd_formula(args: argparse.Namespace) -> int:
-    from promisecheck.model.formula_cli import answer_text
+    from promisecheck.cli.formula import answer_text
     if args.file:
         try:
             text, src = Path(args.file).read_text(), args.file
@@ -246,7 +246,7 @@ def cmd_formula(args: argparse.Namespace) -> int:
 
 
 def cmd_pddl(args: argparse.Namespace) -> int:
-    from promisecheck.model.planning import write_pddl
+    from promisecheck.planning.expander import write_pddl
     from promisecheck.model.simulate import simulate
     scn = _scenario(args)
     if args.agent not in scn.agents:
@@ -265,12 +265,12 @@ def cmd_pddl(args: argparse.Namespace) -> int:
 
 
 def cmd_catalogue(args: argparse.Namespace) -> int:
-    from promisecheck.model.catalogue import CATALOGUE
+    from promisecheck.scenarios.catalogue import CATALOGUE
     for e in CATALOGUE:
         bad = [p for p, v in e.expected.items() if v == "violated"]
         print(f"{e.name:<34} depth {e.depth:>3}  expected violated: {', '.join(bad) or '-'}\n"
               f"{'':<36}{e.description}")
-    from promisecheck.proofs.findings import FINDINGS
+    from promisecheck.scenarios.findings import FINDINGS
     print("\nXenonite findings (simulated, replayed; `promisecheck finding NAME` shows the trace):")
     for f in FINDINGS:
         print(f"{f.name:<40} violated: {f.property}  ({f.configuration}, {f.robots} robots, "
@@ -280,7 +280,7 @@ def cmd_catalogue(args: argparse.Namespace) -> int:
 
 def cmd_finding(args: argparse.Namespace) -> int:
     """Reproduce a Xenonite finding: replay its trace, print it, optionally write ITF/timeline."""
-    from promisecheck.proofs.findings import finding
+    from promisecheck.scenarios.findings import finding
     from promisecheck.proofs.trace import format_trace, replay, to_itf, write_itf
     f = finding(args.name)
     scn = f.scenario()
@@ -301,7 +301,7 @@ def cmd_finding(args: argparse.Namespace) -> int:
         print(f"trace written to {write_itf(args.trace, doc)}")
     if args.timeline:
         from promisecheck.model.simulate import Run
-        from promisecheck.model.timeline import draw_timeline
+        from promisecheck.cli.timeline import draw_timeline
         run = Run(scn, found.states, found.steps, status=f"violates {f.property}")
         print(f"timeline written to {draw_timeline(run, args.timeline)}")
     return EXIT_VIOLATED

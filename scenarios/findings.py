@@ -16,7 +16,7 @@ from promisecheck.model.errors import InputError
 from promisecheck.model.scenario import Scenario, compile_scenario
 from promisecheck.model.simulate import simulate
 from promisecheck.model.state import State, Step
-from promisecheck.model.xenonite import xenonite_spec
+from promisecheck.scenarios.xenonite import xenonite_spec
 from promisecheck.properties.claims import CLAIMS
 
 

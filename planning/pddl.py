@@ -22,8 +22,20 @@ from typing import TYPE_CHECKING, Any, Iterable, Mapping
 from promisecheck.model.errors import InputError
 from promisecheck.model.executive import view, visible_promises
 from promisecheck.model.formula import (
-    And, Atom, Equals, Exists, Forall, Formula, Imply, Not, Or, Pred, free_variables,
-    parse_formula, substitute, to_pddl,
+    And,
+    Atom,
+    Equals,
+    Exists,
+    Forall,
+    Formula,
+    Imply,
+    Not,
+    Or,
+    Pred,
+    free_variables,
+    parse_formula,
+    substitute,
+    to_pddl,
 )
 from promisecheck.model.scenario import ActionSpec, GoalClassSpec, Scenario, Slot
 from promisecheck.model.state import State
