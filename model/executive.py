@@ -13,20 +13,12 @@ from typing import Callable, Iterable, Iterator
 from promisecheck.model.errors import IllegalStep
 from promisecheck.model.formula import Atom, Promised, PromiseView, formulable, holds, promised_times
 from promisecheck.model.scenario import (
-    ActionInstance, Scenario, Slot, base_of, is_promise_token, promise_token,
+    ActionInstance, Scenario, Slot, promise_token,
 )
 from promisecheck.model.state import (
     AgentState, Goal, GoalRef, Mode, Outcome, Phase, Promise, State, Step,
 )
-
-PROGRESS_STEPS = (
-    "formulate_goals", "request_locks", "reject_goal", "dispatch_goal", "acquire_delayed",
-    "start_action", "finish_action", "fail_action", "timeout_action", "complete_goal",
-    "retract_goal", "retry_next_child", "reformulate_maintain", "end_scenario",
-)
-"""Urgent steps: time may advance only when none of them is enabled."""
-
-STEP_NAMES = PROGRESS_STEPS + ("advance_time", "stall_agent")
+from promisecheck.model.steps import BY_NAME, PROGRESS_STEPS, STEPS, StepKind
 
 
 # --------------------------------------------------------------------------------------------
@@ -364,57 +356,70 @@ def _event_times(scn: Scenario, s: State) -> Iterator[int]:
         yield due
 
 
-def can_advance_time(scn: Scenario, s: State) -> bool:
+def time_may_advance(scn: Scenario, s: State) -> bool:
+    """Not ended, some event is due later, and no urgent step is enabled."""
     if s.ended or next_event(scn, s) is None:
         return False
-    return not any(st.name in PROGRESS_STEPS for st in _discrete_steps(scn, s))
+    return not any(st.name in PROGRESS_STEPS for st in discrete_steps(scn, s))
+
+
+def can_advance_time(scn: Scenario, s: State, to: int) -> bool:
+    """Time may advance, and `to` is the next event (the only time it may jump to)."""
+    return time_may_advance(scn, s) and to == next_event(scn, s)
 
 
 # --------------------------------------------------------------------------------------------
-# Enabled steps
+# Enabled steps: every row of the step table, each choice of its argument, filtered by its guard
 # --------------------------------------------------------------------------------------------
 
-def _discrete_steps(scn: Scenario, s: State) -> Iterator[Step]:
-    if can_end_scenario(scn, s):
-        yield Step("end_scenario")
-    for a in range(len(s.agents)):
-        yield from _agent_steps(scn, s, a)
-
-
-def _agent_steps(scn: Scenario, s: State, a: int) -> Iterator[Step]:
-    ag = s.agents[a]
-    if not _live(s, a):
-        return
-    if ag.phase == Phase.FORMULATING:
-        for slot in sorted(passing_slots(scn, s, a)):
-            yield Step("formulate_goals", a, (("goal", slot),))
-    for slot in sorted(ag.candidates):
-        if can_retry_next_child(scn, s, a, slot):
-            yield Step("retry_next_child", a, (("goal", slot),))
-    for name in ("request_locks", "reject_goal", "dispatch_goal", "finish_action", "fail_action",
-                 "timeout_action", "complete_goal", "retract_goal", "reformulate_maintain"):
-        if GUARDS[name](scn, s, a):
-            yield Step(name, a)
-    g = ag.goal
-    if g is not None:
-        for r in sorted(g.delayed):
-            if can_acquire_delayed(scn, s, a, r):
-                yield Step("acquire_delayed", a, (("resource", r),))
+def _choices(scn: Scenario, s: State, a: int | None, kind: StepKind) -> Iterable[object]:
+    """The argument values worth asking the guard about, in a fixed order."""
+    if kind.arg is None:
+        return (None,)
+    if kind.arg == "goal":
+        return sorted(scn.agent_slots[a])
+    if kind.arg == "resource":
+        g = s.agents[a].goal
+        return sorted(g.delayed) if g is not None else ()
+    if kind.arg == "duration":
         act = _waiting_action(scn, s, a)
-        if act is not None:
-            for d in range(act.duration[0], act.duration[1] + 1):
-                if can_start_action(scn, s, a, d):
-                    yield Step("start_action", a, (("duration", d),))
-    if can_stall_agent(scn, s, a):
-        yield Step("stall_agent", a)
+        return range(act.duration[0], act.duration[1] + 1) if act is not None else ()
+    nxt = next_event(scn, s)
+    return (nxt,) if nxt is not None else ()
+
+
+def _guard_args(kind: StepKind, a: int | None, arg: object) -> tuple:
+    return (() if kind.scope == "global" else (a,)) + (() if kind.arg is None else (arg,))
+
+
+def _make_step(kind: StepKind, a: int | None, arg: object) -> Step:
+    choice = () if kind.arg is None else ((kind.arg, arg),)
+    return Step(kind.name, a if kind.scope == "agent" else None, choice)
+
+
+def _steps_of(scn: Scenario, s: State, kind: StepKind, a: int | None) -> Iterator[Step]:
+    guard = GUARDS[kind.name]
+    for arg in _choices(scn, s, a, kind):
+        if guard(scn, s, *_guard_args(kind, a, arg)):
+            yield _make_step(kind, a, arg)
+
+
+def discrete_steps(scn: Scenario, s: State) -> Iterator[Step]:
+    """Every enabled step but advance_time: global rows, then each live agent's rows."""
+    for kind in STEPS:
+        if kind.scope == "global" and kind.name != "advance_time":
+            yield from _steps_of(scn, s, kind, None)
+    for a in range(len(s.agents)):
+        if not _live(s, a):
+            continue
+        for kind in STEPS:
+            if kind.scope == "agent":
+                yield from _steps_of(scn, s, kind, a)
 
 
 def enabled_steps(scn: Scenario, s: State) -> list[Step]:
-    """Every labelled step enabled in `s`, in a fixed order."""
-    steps = list(_discrete_steps(scn, s))
-    if can_advance_time(scn, s):
-        steps.append(Step("advance_time", None, (("to", next_event(scn, s)),)))
-    return steps
+    """Every labelled step enabled in `s`, in the table's order (time last)."""
+    return list(discrete_steps(scn, s)) + list(_steps_of(scn, s, BY_NAME["advance_time"], None))
 
 
 def is_deadlocked(scn: Scenario, s: State) -> bool:
@@ -597,44 +602,58 @@ def effect_stall_agent(scn: Scenario, s: State, a: int) -> State:
     return _set_agent(s, a, phase=Phase.STALLED)
 
 
-GUARDS = {
-    "request_locks": can_request_locks, "reject_goal": can_reject_goal,
-    "dispatch_goal": can_dispatch_goal, "finish_action": can_finish_action,
-    "fail_action": can_fail_action, "timeout_action": can_timeout_action,
-    "complete_goal": can_complete_goal, "retract_goal": can_retract_goal,
-    "reformulate_maintain": can_reformulate_maintain,
+GUARDS: dict[str, Callable[..., bool]] = {
+    "end_scenario": can_end_scenario, "formulate_goals": can_formulate_goals,
+    "retry_next_child": can_retry_next_child, "request_locks": can_request_locks,
+    "reject_goal": can_reject_goal, "dispatch_goal": can_dispatch_goal,
+    "finish_action": can_finish_action, "fail_action": can_fail_action,
+    "timeout_action": can_timeout_action, "complete_goal": can_complete_goal,
+    "retract_goal": can_retract_goal, "reformulate_maintain": can_reformulate_maintain,
+    "acquire_delayed": can_acquire_delayed, "start_action": can_start_action,
+    "stall_agent": can_stall_agent, "advance_time": can_advance_time,
 }
+"""Each row's guard: (scn, s[, agent][, argument]) → enabled."""
 
-EFFECTS = {
-    "request_locks": effect_request_locks, "reject_goal": effect_reject_goal,
-    "dispatch_goal": effect_dispatch_goal, "finish_action": effect_finish_action,
-    "fail_action": effect_fail_action, "timeout_action": effect_timeout_action,
-    "complete_goal": effect_complete_goal, "retract_goal": effect_retract_goal,
-    "reformulate_maintain": effect_reformulate_maintain, "stall_agent": effect_stall_agent,
+EFFECTS: dict[str, Callable[..., State]] = {
+    "end_scenario": effect_end_scenario, "formulate_goals": effect_formulate_goals,
+    "retry_next_child": effect_retry_next_child, "request_locks": effect_request_locks,
+    "reject_goal": effect_reject_goal, "dispatch_goal": effect_dispatch_goal,
+    "finish_action": effect_finish_action, "fail_action": effect_fail_action,
+    "timeout_action": effect_timeout_action, "complete_goal": effect_complete_goal,
+    "retract_goal": effect_retract_goal, "reformulate_maintain": effect_reformulate_maintain,
+    "acquire_delayed": effect_acquire_delayed, "start_action": effect_start_action,
+    "stall_agent": effect_stall_agent, "advance_time": effect_advance_time,
 }
+"""Each row's effect, with the guard's arguments; the two that commit to a goal also take
+the planner `expander`."""
+
+_EXPANDING = frozenset({"formulate_goals", "retry_next_child"})
+_ARG_TYPES = {"goal": int, "duration": int, "to": int, "resource": str}
+
+
+def _step_args(s: State, step: Step) -> tuple | None:
+    """The guard's arguments of a well-formed step (its row's agent and argument), else None."""
+    kind = BY_NAME.get(step.name)
+    if kind is None or not isinstance(step.choice, tuple):
+        return None
+    if kind.scope == "global":
+        if step.agent is not None:
+            return None
+    elif not (type(step.agent) is int and 0 <= step.agent < len(s.agents)):
+        return None
+    want = () if kind.arg is None else (kind.arg,)
+    if tuple(k for k, _ in step.choice) != want:
+        return None
+    arg = step.choice[0][1] if want else None
+    if want and type(arg) is not _ARG_TYPES[kind.arg]:
+        return None
+    return _guard_args(kind, step.agent, arg)
 
 
 def is_enabled(scn: Scenario, s: State, step: Step) -> bool:
-    """The step's own guard (for advance_time: the jump target must be the next event)."""
-    a, ch = step.agent, dict(step.choice)
-    if step.name == "advance_time":
-        return can_advance_time(scn, s) and ch.get("to") == next_event(scn, s)
-    if step.name == "end_scenario":
-        return can_end_scenario(scn, s)
-    if a is None or not 0 <= a < len(s.agents):
-        return False
-    if step.name == "formulate_goals":
-        return can_formulate_goals(scn, s, a, int(ch["goal"]))
-    if step.name == "retry_next_child":
-        return can_retry_next_child(scn, s, a, int(ch["goal"]))
-    if step.name == "acquire_delayed":
-        return can_acquire_delayed(scn, s, a, str(ch["resource"]))
-    if step.name == "start_action":
-        return can_start_action(scn, s, a, int(ch["duration"]))
-    if step.name == "stall_agent":
-        return can_stall_agent(scn, s, a)
-    guard = GUARDS.get(step.name)
-    return guard is not None and guard(scn, s, a)
+    """The step names a row of the table with its agent and argument, and its guard holds."""
+    args = _step_args(s, step)
+    return args is not None and GUARDS[step.name](scn, s, *args)
 
 
 def apply_step(scn: Scenario, s: State, step: Step, expander: Expander | None = None) -> State:
@@ -642,17 +661,7 @@ def apply_step(scn: Scenario, s: State, step: Step, expander: Expander | None = 
     the plan library by a planner (simulation only)."""
     if not is_enabled(scn, s, step):
         raise IllegalStep(f"{step.label(scn.agents)} is not enabled at t={s.now}")
-    a, ch = step.agent, dict(step.choice)
-    if step.name == "advance_time":
-        return effect_advance_time(scn, s, int(ch["to"]))
-    if step.name == "end_scenario":
-        return effect_end_scenario(scn, s)
-    if step.name == "formulate_goals":
-        return effect_formulate_goals(scn, s, a, int(ch["goal"]), expander)
-    if step.name == "retry_next_child":
-        return effect_retry_next_child(scn, s, a, int(ch["goal"]), expander)
-    if step.name == "acquire_delayed":
-        return effect_acquire_delayed(scn, s, a, str(ch["resource"]))
-    if step.name == "start_action":
-        return effect_start_action(scn, s, a, int(ch["duration"]))
-    return EFFECTS[step.name](scn, s, a)
+    args = _step_args(s, step)
+    if step.name in _EXPANDING:
+        return EFFECTS[step.name](scn, s, *args, expander)
+    return EFFECTS[step.name](scn, s, *args)

@@ -20,7 +20,8 @@ from hypothesis import HealthCheck, Phase, find, given, note, settings, strategi
 from promisecheck.testing.agree import z3_successors
 from promisecheck.encodings.layout import encode_state, state_equals
 from promisecheck.encodings.transition import Encoding
-from promisecheck.model.executive import STEP_NAMES, apply_step, initial_state, successors
+from promisecheck.model.executive import apply_step, initial_state, successors
+from promisecheck.model.steps import STEP_NAMES
 from promisecheck.model.scenario import (
     ActionSpec, AgentSpec, EffectSpec, GoalClassSpec, Options, PlanSpec, PredicateSpec, PromiseSpec,
     Scenario, ScenarioSpec, compile_scenario,

@@ -31,10 +31,9 @@ from promisecheck.encodings.layout import encode_state, state_equals
 from promisecheck.encodings.transition import Encoding
 from promisecheck.scenarios.catalogue import CATALOGUE, Entry
 from promisecheck.model.executive import (
-    GUARDS, STEP_NAMES, apply_step, can_acquire_delayed, can_advance_time, can_end_scenario,
-    can_formulate_goals, can_retry_next_child, can_start_action, can_stall_agent,
-    enabled_steps, initial_state, next_event, successors,
+    GUARDS, apply_step, enabled_steps, initial_state, next_event, successors,
 )
+from promisecheck.model.steps import BY_NAME, STEP_NAMES
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State, Step
 from promisecheck.testing.strategies import scenarios
@@ -91,25 +90,33 @@ def _durations(scn: Scenario) -> range:
     return range(max(his, default=0) + 1)
 
 
+def _arg_domain(scn: Scenario, s: State, arg: str | None, a: int | None) -> list[object]:
+    """Every value of an argument kind worth asking a guard about: wider than the executive's
+    own enumeration (all of the agent's slots, all resources, all durations)."""
+    if arg is None:
+        return [None]
+    if arg == "goal":
+        return list(scn.agent_slots[a])
+    if arg == "resource":
+        return list(scn.resources)
+    if arg == "duration":
+        return list(_durations(scn))
+    nxt = next_event(scn, s)
+    return [] if nxt is None else [nxt]
+
+
 def guarded_steps(scn: Scenario, s: State, kind: str) -> list[Step]:
-    """Every enabled step of one kind, built from the executive's guard for that kind."""
-    agents = range(len(s.agents))
-    if kind == "end_scenario":
-        return [Step(kind)] if can_end_scenario(scn, s) else []
-    if kind == "advance_time":
-        return [Step(kind, None, (("to", next_event(scn, s)),))] if can_advance_time(scn, s) else []
-    if kind in ("formulate_goals", "retry_next_child"):
-        guard = can_formulate_goals if kind == "formulate_goals" else can_retry_next_child
-        return [Step(kind, a, (("goal", sl),)) for a in agents for sl in scn.agent_slots[a]
-                if guard(scn, s, a, sl)]
-    if kind == "acquire_delayed":
-        return [Step(kind, a, (("resource", r),)) for a in agents for r in scn.resources
-                if can_acquire_delayed(scn, s, a, r)]
-    if kind == "start_action":
-        return [Step(kind, a, (("duration", d),)) for a in agents for d in _durations(scn)
-                if can_start_action(scn, s, a, d)]
-    guard = can_stall_agent if kind == "stall_agent" else GUARDS[kind]
-    return [Step(kind, a) for a in agents if guard(scn, s, a)]
+    """Every enabled step of one row of the step table, built from the executive's guard for
+    that row over a wide argument domain."""
+    row = BY_NAME[kind]
+    agents = [None] if row.scope == "global" else range(len(s.agents))
+    out = []
+    for a in agents:
+        for x in _arg_domain(scn, s, row.arg, a):
+            args = (() if a is None else (a,)) + (() if row.arg is None else (x,))
+            if GUARDS[kind](scn, s, *args):
+                out.append(Step(kind, a, () if row.arg is None else ((row.arg, x),)))
+    return out
 
 
 # ============================================================================ the machine
