@@ -1,34 +1,29 @@
-"""The timed transition system in z3: initial state, one function per executive step (guard,
-then effect; the frame is every variable the effect does not name), and the transition
-relation built from them with one step-selector per transition.
+"""The timed transition system in z3: initial state, one guard and one effect per row of the
+step table (model/steps.py), and the transition relation built from them with one
+step-selector per transition.
 
 Each `guard_<step>` / `effect_<step>` pair mirrors `can_<step>` / `effect_<step>` in
-model/executive.py.  Deadlock and time advance are built from the same guards.
+model/executive.py.  An effect is a `Writes`: the variables it changes and their next
+values; the frame of a step is every variable outside its write set.  Deadlock and time
+advance are built from the same guards.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
-from typing import Callable, Iterable, Mapping
+from typing import Callable, Iterator, Mapping
 
 import z3
 
-from promisecheck.encodings.formula_z3 import ZPromise, z3_formulable, z3_promised_times
-from promisecheck.encodings.formula_z3 import z3_all as _and, z3_any as _or
+from promisecheck.encodings.formula_z3 import ZPromise, z3_all as _and, z3_any as _or
+from promisecheck.encodings.formula_z3 import z3_formulable, z3_promised_times
 from promisecheck.encodings.layout import (
-    NO_PLAN, NONE_TIME, TIME_BITS, Layout, StateVars, Unsupported, atom_name, encode_state,
+    Layout, StateVars, Unsupported, Writes, encode_state, horizon_for_depth, state_equals,
 )
-from promisecheck.model.executive import PROGRESS_STEPS, initial_state
-from promisecheck.model.formula import Atom, GAnd, GAtom, GEq, GExists, GForall, GNode, GNot, GOr
+from promisecheck.model.executive import initial_state
+from promisecheck.model.formula import Atom, GAnd, GAtom, GEq, GForall, GNode, GNot
 from promisecheck.model.scenario import ActionInstance, Scenario, is_promise_token, promise_token
 from promisecheck.model.state import Mode, Outcome, Phase, Step
-
-STEP_KINDS: tuple[str, ...] = PROGRESS_STEPS + ("advance_time", "stall_agent")
-Updates = dict[str, z3.ExprRef]
-
-
-def _bv(v: int, w: int = TIME_BITS) -> z3.BitVecRef:
-    return z3.BitVecVal(v, w)
+from promisecheck.model.steps import BY_NAME, PROGRESS_STEPS, STEP_NAMES, STEPS, StepKind
 
 
 def _select(cases: list[tuple[z3.BoolRef, z3.ExprRef]], default: z3.ExprRef) -> z3.ExprRef:
@@ -52,26 +47,68 @@ def z3_holds(g: GNode, value: Callable[[Atom], z3.BoolRef]) -> z3.BoolRef:
 
 @dataclass(frozen=True)
 class Selector:
-    """The choice made by transition i: step kind, agent, and its argument (slot, duration,
-    resource index)."""
+    """The choice made by transition i: step kind (its index in the step table), agent, and
+    its argument (slot, duration, resource index; advance_time's target is the next `now`)."""
     kind: z3.BitVecRef
     who: z3.BitVecRef
     slot: z3.BitVecRef
     dur: z3.BitVecRef
     res: z3.BitVecRef
 
+    def fields(self) -> tuple[z3.BitVecRef, ...]:
+        return (self.kind, self.who, self.slot, self.dur, self.res)
+
+
+ARG_FIELD: Mapping[str, str] = {"goal": "slot", "duration": "dur", "resource": "res"}
+"""The selector field that carries each argument kind (advance_time's `to` is the next now)."""
+
+
+@dataclass(frozen=True)
+class ZActivePromise:
+    """One promise an agent may hold, as z3 terms: `present` when it exists now (active and
+    not expired), its sign, valid-at and do-not-invalidate flag, and its key and order in the
+    executive's canonical promise order."""
+    key: tuple
+    present: z3.BoolRef
+    negated: bool
+    valid: z3.BitVecRef
+    atom: Atom
+    dni: z3.BoolRef
+    order: tuple[int, int]
+
+
+@dataclass(frozen=True)
+class StepCase:
+    """One (kind, agent) the selector can pick: the step's guard and its writes."""
+    kind: StepKind
+    agent: int | None
+    guard: z3.BoolRef
+    writes: Writes
+
 
 class Encoding:
     """A scenario compiled to z3.  `sv(i)` are the variables of state i, `sel(i)` the selector
-    of transition i (from state i to i+1)."""
+    of transition i (from state i to i+1).  Arithmetic is exact for states whose `now` is at
+    most `max_now` (default: the scenario's horizon; `for_depth` derives it from a depth)."""
 
-    def __init__(self, scn: Scenario) -> None:
+    def __init__(self, scn: Scenario, max_now: int | None = None,
+                 on_build: Callable[[str, int, int], None] | None = None) -> None:
         self.scn = scn
-        self.lay = Layout(scn)
+        self.on_build = on_build
+        """Called as (what, done, total) while the transition is built (progress, budgets:
+        it may raise to stop the build)."""
+        self.lay = Layout(scn, max_now)
         self.lay.check_supported()
+        self.w = self.lay.w
         self.n = len(scn.agents)
         self._sv: dict[int, StateVars] = {}
         self._sel: dict[int, Selector] = {}
+
+    @classmethod
+    def for_depth(cls, scn: Scenario, depth: int,
+                  on_build: Callable[[str, int, int], None] | None = None) -> "Encoding":
+        """An encoding whose times hold every state reachable in `depth` steps."""
+        return cls(scn, horizon_for_depth(scn, depth), on_build)
 
     # ---------------------------------------------------------------------------- variables
     def sv(self, i: int) -> StateVars:
@@ -81,17 +118,33 @@ class Encoding:
 
     def sel(self, i: int) -> Selector:
         if i not in self._sel:
-            S = self.lay.slot_bits
-            rb = max(1, len(self.lay.base_resources).bit_length())
-            self._sel[i] = Selector(z3.BitVec(f"kind@{i}", 5), z3.BitVec(f"who@{i}", self.lay.agent_bits),
-                                    z3.BitVec(f"arg_slot@{i}", S), z3.BitVec(f"arg_dur@{i}", TIME_BITS),
-                                    z3.BitVec(f"arg_res@{i}", rb))
+            w = self.w
+            self._sel[i] = Selector(z3.BitVec(f"kind@{i}", w.kind), z3.BitVec(f"who@{i}", w.agent),
+                                    z3.BitVec(f"arg_slot@{i}", w.slot),
+                                    z3.BitVec(f"arg_dur@{i}", w.time),
+                                    z3.BitVec(f"arg_res@{i}", w.res))
         return self._sel[i]
 
     def init(self, v: StateVars) -> z3.BoolRef:
         """The initial-state predicate: exactly the executive's initial state."""
-        from promisecheck.encodings.layout import state_equals
         return state_equals(v, encode_state(self.lay, initial_state(self.scn)))
+
+    def time(self, t: int) -> z3.BitVecRef:
+        """A time constant; Unsupported when it does not fit below the "no time" value."""
+        if not 0 <= t < self.w.none_time:
+            raise Unsupported(f"time constant {t} does not fit the encoding's {self.w.time}-bit times")
+        return z3.BitVecVal(t, self.w.time)
+
+    def none_time(self) -> z3.BitVecRef:
+        return z3.BitVecVal(self.w.none_time, self.w.time)
+
+    def small(self, x: int, like: z3.BitVecRef | int) -> z3.BitVecRef:
+        """A constant of the width of `like` (a variable, or a width): a count or a code; an
+        error if it does not fit."""
+        width = like if isinstance(like, int) else like.size()
+        if not 0 <= x < (1 << width):
+            raise Unsupported(f"{x} does not fit {width} bits")
+        return z3.BitVecVal(x, width)
 
     # ---------------------------------------------------------------------------- views
     def atom_value(self, v: StateVars, a: int | None) -> Callable[[Atom], z3.BoolRef]:
@@ -105,6 +158,11 @@ class Encoding:
                 return v.local[a][x]
             return z3.BoolVal(x in static)
         return value
+
+    def literal(self, v: StateVars, a: int, atom: Atom, negated: bool) -> z3.BoolRef:
+        """The literal is in effect in agent a's view."""
+        x = self.atom_value(v, a)(atom)
+        return z3.Not(x) if negated else x
 
     def live(self, v: StateVars, a: int) -> z3.BoolRef:
         return z3.And(z3.Not(v.ended), v.phase[a] != int(Phase.STALLED))
@@ -123,13 +181,19 @@ class Encoding:
         return z3.And(v.has_goal[b], _or(modes))
 
     def anchor(self, v: StateVars, b: int) -> z3.BitVecRef:
+        """executive.promise_anchor: cx anchors at formulation, paper at dispatch."""
         if self.scn.options.semantics == "cx":
             return v.gfat[b]
-        return z3.If(v.gdat[b] == NONE_TIME, v.gfat[b], v.gdat[b])
+        return z3.If(v.gdat[b] == self.none_time(), v.gfat[b], v.gdat[b])
+
+    def survives_goal(self, dni: bool) -> bool:
+        """A do-not-invalidate promise outlives its goal (cx only; the paper has none)."""
+        return dni and self.scn.options.semantics == "cx"
 
     # ---------------------------------------------------------------------------- promises
-    def current_promises(self, v: StateVars, b: int) -> list[tuple[tuple, z3.BoolRef, bool, z3.BitVecRef, Atom | None, int, int]]:
-        """b's goal's promises, one entry per (atom, sign, j-th template on it in the slot)."""
+    def current_promises(self, v: StateVars, b: int) -> list[ZActivePromise]:
+        """executive.goal_promises of b's goal: one record per (atom, sign, j-th template on
+        it in the slot), whichever of b's slots the goal is at."""
         key = ("curp", b)
         if key in v.cache:
             return v.cache[key]
@@ -142,23 +206,30 @@ class Encoding:
                 seen[(t.atom, t.negated)] = j + 1
                 groups.setdefault((t.atom, t.negated, j), []).append((s, k))
         out = []
-        base = _and([self.promising(v, b)]) if scn.options.use_promises else z3.BoolVal(False)
+        base = self.promising(v, b) if scn.options.use_promises else z3.BoolVal(False)
         for (atom, neg, j), members in sorted(groups.items(), key=lambda kv: min(kv[1])):
             here = _or(self.at_slot(v, b, s) for s, _ in members)
-            valid = self.anchor(v, b) + _select(
-                [(self.at_slot(v, b, s), _bv(scn.slots[s].promises[k].offset)) for s, k in members],
-                _bv(0))
-            present = z3.And(base, here, z3.UGE(valid, v.now))
-            out.append((("cur", b, atom, neg, j), present, neg, valid, atom, min(members)[0], j))
+            tmpl = [(self.at_slot(v, b, s), scn.slots[s].promises[k]) for s, k in members]
+            valid = self.anchor(v, b) + _select([(c, self.time(t.offset)) for c, t in tmpl],
+                                                self.time(0))
+            dni = _or(z3.And(c, z3.BoolVal(t.dni)) for c, t in tmpl)
+            out.append(ZActivePromise(("cur", b, atom, neg, j), z3.And(base, here, z3.UGE(valid, v.now)),
+                                      neg, valid, atom, dni, (min(members)[0], j)))
         v.cache[key] = out
         return out
 
-    def orphan_promises(self, v: StateVars, b: int) -> list[tuple[tuple, z3.BoolRef, bool, z3.BitVecRef, Atom]]:
+    def orphan_promises(self, v: StateVars, b: int) -> list[ZActivePromise]:
+        """b's orphans: promises that outlived their goal, while not expired."""
         out = []
         for (s, k), (p, valid, _) in v.orphan[b].items():
             t = self.scn.slots[s].promises[k]
-            out.append((("orph", b, s, k), z3.And(p, z3.UGE(valid, v.now)), t.negated, valid, t.atom))
+            out.append(ZActivePromise(("orph", b, s, k), z3.And(p, z3.UGE(valid, v.now)), t.negated,
+                                      valid, t.atom, z3.BoolVal(t.dni), (s, k)))
         return out
+
+    def all_promises(self, v: StateVars, b: int) -> list[ZActivePromise]:
+        """executive.promises of agent b, in the canonical order: its goal's, then orphans."""
+        return sorted(self.current_promises(v, b), key=lambda e: e.order) + self.orphan_promises(v, b)
 
     def promises_for(self, v: StateVars, a: int) -> Callable[[Atom], list[ZPromise]]:
         """Promises agent `a` sees on an atom, in the executive's canonical order: per agent,
@@ -171,11 +242,8 @@ class Encoding:
         if o.use_promises:
             agents = range(self.n) if o.replicate_promises else [a]
             for b in agents:
-                cur = sorted(self.current_promises(v, b), key=lambda e: (e[5], e[6]))
-                for k, present, neg, valid, atom, _, _ in cur:
-                    table.setdefault(atom, []).append(ZPromise(k, present, neg, valid))
-                for k, present, neg, valid, atom in self.orphan_promises(v, b):
-                    table.setdefault(atom, []).append(ZPromise(k, present, neg, valid))
+                for p in self.all_promises(v, b):
+                    table.setdefault(p.atom, []).append(ZPromise(p.key, p.present, p.negated, p.valid))
         fn = lambda x: table.get(x, [])  # noqa: E731
         v.cache[key] = fn
         return fn
@@ -216,9 +284,10 @@ class Encoding:
         return v.cache[key]
 
     def plan_len(self, v: StateVars, a: int) -> z3.BitVecRef:
-        cases = [(z3.And(v.gslot[a] == s, v.variant[a] == vi), _bv(len(plan.actions), 4))
+        pos = v.pos[a]
+        cases = [(z3.And(v.gslot[a] == s, v.variant[a] == vi), self.small(len(plan.actions), pos))
                  for s in self.scn.agent_slots[a] for vi, plan in enumerate(self.scn.slots[s].plans)]
-        return _select(cases, _bv(0, 4))
+        return _select(cases, self.small(0, pos))
 
     def current(self, v: StateVars, a: int, prop: Callable[[ActionInstance], z3.ExprRef],
                 default: z3.ExprRef, name: str | None = None) -> z3.ExprRef:
@@ -232,6 +301,11 @@ class Encoding:
         if name is not None:
             v.cache[key] = out
         return out
+
+    def duration_bounds(self, v: StateVars, a: int) -> tuple[z3.BitVecRef, z3.BitVecRef]:
+        lo = self.current(v, a, lambda act: self.time(act.duration[0]), self.time(0), "lo")
+        hi = self.current(v, a, lambda act: self.time(act.duration[1]), self.time(0), "hi")
+        return lo, hi
 
     def cond_holds(self, v: StateVars, a: int) -> z3.BoolRef:
         key = ("cond", a)
@@ -251,9 +325,31 @@ class Encoding:
         return z3.And(self.goal_in(v, a, Mode.DISPATCHED), z3.Not(v.running[a]),
                       z3.ULT(v.pos[a], self.plan_len(v, a)))
 
+    def ended_action(self, v: StateVars, a: int) -> z3.BoolRef:
+        return z3.And(self.goal_in(v, a, Mode.DISPATCHED), v.running[a], z3.UGE(v.now, v.ends_at[a]),
+                      z3.ULT(v.pos[a], self.plan_len(v, a)))
+
+    def timeout_of(self, v: StateVars, a: int) -> tuple[z3.BoolRef, z3.BitVecRef]:
+        has = self.current(v, a, lambda act: z3.BoolVal(act.pending_timeout is not None),
+                           z3.BoolVal(False), "has_timeout")
+        t = self.current(v, a, lambda act: self.time(act.pending_timeout or 0), self.time(0), "timeout")
+        return has, t
+
+    def times_out(self, v: StateVars, a: int, strict: bool) -> z3.BoolRef:
+        """The pending action waits with a false precondition at (strict: past) its timeout."""
+        has, t = self.timeout_of(v, a)
+        due = (z3.UGT if strict else z3.UGE)(v.now, v.waiting[a] + t)
+        return z3.And(self.waiting_action(v, a), has, due, z3.Not(self.cond_holds(v, a)))
+
     # ============================================================================ guards
+    def guard_end_scenario(self, v: StateVars) -> z3.BoolRef:
+        return z3.And(z3.Not(v.ended), z3_holds(self.scn.end_condition, self.atom_value(v, None)))
+
     def guard_formulate_goals(self, v: StateVars, a: int, s: int) -> z3.BoolRef:
         return z3.And(self.live(v, a), v.phase[a] == int(Phase.FORMULATING), self.passes(v, a, s))
+
+    def guard_retry_next_child(self, v: StateVars, a: int, s: int) -> z3.BoolRef:
+        return z3.And(self.live(v, a), v.phase[a] == int(Phase.RETRYING), v.cand[a][s])
 
     def guard_request_locks(self, v: StateVars, a: int) -> z3.BoolRef:
         rs = self.scn.resources
@@ -270,36 +366,16 @@ class Encoding:
         return z3.And(self.goal_in(v, a, Mode.COMMITTED),
                       _and(z3.Implies(v.req[a][r], v.acq[a][r]) for r in self.scn.resources))
 
-    def guard_acquire_delayed(self, v: StateVars, a: int, r: str) -> z3.BoolRef:
-        free = z3.BoolVal(True) if self.scn.options.bug_take_delayed_resource else v.owner[r] == self.n
-        return z3.And(self.goal_in(v, a, Mode.DISPATCHED), v.delayed[a][r], z3.Not(v.acq[a][r]), free)
-
-    def guard_start_action(self, v: StateVars, a: int, d: z3.BitVecRef) -> z3.BoolRef:
-        lo = self.current(v, a, lambda act: _bv(act.duration[0]), _bv(0), "lo")
-        hi = self.current(v, a, lambda act: _bv(act.duration[1]), _bv(0), "hi")
-        return z3.And(self.waiting_action(v, a), z3.ULE(lo, d), z3.ULE(d, hi), self.cond_holds(v, a))
-
-    def ended_action(self, v: StateVars, a: int) -> z3.BoolRef:
-        return z3.And(self.goal_in(v, a, Mode.DISPATCHED), v.running[a], z3.UGE(v.now, v.ends_at[a]),
-                      z3.ULT(v.pos[a], self.plan_len(v, a)))
-
     def guard_finish_action(self, v: StateVars, a: int) -> z3.BoolRef:
         return self.ended_action(v, a)
 
     def guard_fail_action(self, v: StateVars, a: int) -> z3.BoolRef:
-        return z3.And(self.ended_action(v, a),
-                      self.current(v, a, lambda act: z3.BoolVal(act.may_fail), z3.BoolVal(False), "may_fail"))
-
-    def timeout_of(self, v: StateVars, a: int) -> tuple[z3.BoolRef, z3.BitVecRef]:
-        has = self.current(v, a, lambda act: z3.BoolVal(act.pending_timeout is not None), z3.BoolVal(False),
-                           "has_timeout")
-        t = self.current(v, a, lambda act: _bv(act.pending_timeout or 0), _bv(0), "timeout")
-        return has, t
+        may_fail = self.current(v, a, lambda act: z3.BoolVal(act.may_fail), z3.BoolVal(False),
+                                "may_fail")
+        return z3.And(self.ended_action(v, a), may_fail)
 
     def guard_timeout_action(self, v: StateVars, a: int) -> z3.BoolRef:
-        has, t = self.timeout_of(v, a)
-        return z3.And(self.waiting_action(v, a), has, z3.UGE(v.now, v.waiting[a] + t),
-                      z3.Not(self.cond_holds(v, a)))
+        return self.times_out(v, a, strict=False)
 
     def guard_complete_goal(self, v: StateVars, a: int) -> z3.BoolRef:
         return z3.And(self.goal_in(v, a, Mode.DISPATCHED), z3.Not(v.running[a]),
@@ -308,45 +384,72 @@ class Encoding:
     def guard_retract_goal(self, v: StateVars, a: int) -> z3.BoolRef:
         return self.goal_in(v, a, Mode.FINISHED)
 
-    def guard_retry_next_child(self, v: StateVars, a: int, s: int) -> z3.BoolRef:
-        return z3.And(self.live(v, a), v.phase[a] == int(Phase.RETRYING), v.cand[a][s])
-
     def guard_reformulate_maintain(self, v: StateVars, a: int) -> z3.BoolRef:
+        wait = self.time(self.scn.options.reformulate_after)
         return z3.And(self.live(v, a), v.phase[a] == int(Phase.CYCLE_WAIT),
-                      z3.UGT(v.now, v.cycle_start[a] + self.scn.options.reformulate_after))
+                      z3.UGT(v.now, v.cycle_start[a] + wait))
 
-    def guard_end_scenario(self, v: StateVars) -> z3.BoolRef:
-        return z3.And(z3.Not(v.ended), z3_holds(self.scn.end_condition, self.atom_value(v, None)))
+    def guard_acquire_delayed(self, v: StateVars, a: int, r: str) -> z3.BoolRef:
+        free = z3.BoolVal(True) if self.scn.options.bug_take_delayed_resource else v.owner[r] == self.n
+        return z3.And(self.goal_in(v, a, Mode.DISPATCHED), v.delayed[a][r], z3.Not(v.acq[a][r]), free)
+
+    def guard_start_action(self, v: StateVars, a: int, d: z3.BitVecRef) -> z3.BoolRef:
+        lo, hi = self.duration_bounds(v, a)
+        return z3.And(self.waiting_action(v, a), z3.ULE(lo, d), z3.ULE(d, hi), self.cond_holds(v, a))
 
     def guard_stall_agent(self, v: StateVars, a: int) -> z3.BoolRef:
         return z3.And(self.goal_in(v, a, Mode.DISPATCHED), z3.BoolVal(self.scn.spec.agents[a].may_stall))
 
-    def any_enabled(self, v: StateVars, kind: str, a: int | None) -> z3.BoolRef:
-        """Some choice of `kind` (by agent `a`) is enabled: built from the step's own guard."""
-        if kind == "end_scenario":
-            return self.guard_end_scenario(v)
-        if kind == "formulate_goals":
-            return _or(self.guard_formulate_goals(v, a, s) for s in self.scn.agent_slots[a])
-        if kind == "retry_next_child":
-            return _or(self.guard_retry_next_child(v, a, s) for s in self.scn.agent_slots[a])
-        if kind == "acquire_delayed":
-            return _or(self.guard_acquire_delayed(v, a, r) for r in self.lay.base_resources)
-        if kind == "start_action":
-            lo = self.current(v, a, lambda act: _bv(act.duration[0]), _bv(0), "lo")
-            return self.guard_start_action(v, a, lo)
-        if kind == "advance_time":
-            return self.guard_advance_time(v)
-        return getattr(self, f"guard_{kind}")(v, a)
+    def guard_advance_time(self, v: StateVars) -> z3.BoolRef:
+        has, _ = self.next_event(v)
+        return z3.And(z3.Not(v.ended), has, z3.Not(self.urgent(v)))
+
+    # ---------------------------------------------------------------------------- arguments
+    def guard_of(self, v: StateVars, kind: StepKind, a: int | None, arg: object = None) -> z3.BoolRef:
+        """The row's guard at one argument value (the executive's GUARDS[kind] twin)."""
+        args = (() if kind.scope == "global" else (a,)) + (() if kind.arg is None or kind.arg == "to"
+                                                           else (arg,))
+        return getattr(self, f"guard_{kind.name}")(v, *args)
+
+    def any_enabled(self, v: StateVars, kind: StepKind, a: int | None) -> z3.BoolRef:
+        """Some choice of the row (by agent `a`) is enabled: built from the step's own guard."""
+        if kind.arg in ("goal", "resource"):
+            return _or(self.guard_of(v, kind, a, x) for x, _ in self._choices(kind, a))
+        if kind.arg == "duration":
+            return self.guard_of(v, kind, a, self.duration_bounds(v, a)[0])
+        return self.guard_of(v, kind, a)
+
+    def _choices(self, kind: StepKind, a: int | None) -> list[tuple[object, int]]:
+        """(guard argument, selector value) pairs of a finite argument."""
+        if kind.arg == "goal":
+            return [(s, s) for s in self.scn.agent_slots[a]]
+        return [(r, i) for i, r in enumerate(self.lay.base_resources)]
+
+    def guard_for(self, v: StateVars, kind: StepKind, a: int | None, sel: Selector) -> z3.BoolRef:
+        """The row's guard at the selector's argument."""
+        if kind.arg in ("goal", "resource"):
+            field = getattr(sel, ARG_FIELD[kind.arg])
+            return _or(z3.And(field == i, self._guard_ticked(v, kind, a, x)) for x, i in self._choices(kind, a))
+        if kind.arg == "duration":
+            return self.guard_of(v, kind, a, sel.dur)
+        return self.guard_of(v, kind, a)
+
+    def _guard_ticked(self, v: StateVars, kind: StepKind, a: int | None, x: object) -> z3.BoolRef:
+        """guard_of, telling `on_build` first (a slot's guard can take long to build)."""
+        if self.on_build is not None:
+            self.on_build(f"{kind.name} {x}", -1, -1)
+        return self.guard_of(v, kind, a, x)
 
     def urgent(self, v: StateVars) -> z3.BoolRef:
         """Some urgent (progress) step is enabled."""
         key = ("urgent",)
         if key not in v.cache:
-            terms = [self.guard_end_scenario(v)]
-            for a in range(self.n):
-                terms += [self.any_enabled(v, k, a) for k in PROGRESS_STEPS if k != "end_scenario"]
-            v.cache[key] = _or(terms)
+            v.cache[key] = _or(self.any_enabled(v, BY_NAME[k], a) for k in PROGRESS_STEPS
+                               for a in self._agents(BY_NAME[k]))
         return v.cache[key]
+
+    def _agents(self, kind: StepKind) -> Iterator[int | None]:
+        return iter([None]) if kind.scope == "global" else iter(range(self.n))
 
     # ---------------------------------------------------------------------------- time
     def event_times(self, v: StateVars) -> list[tuple[z3.BoolRef, z3.BitVecRef]]:
@@ -355,29 +458,27 @@ class Encoding:
         shift = 1 if o.semantics == "cx" else 0
         formulating = _or(v.phase[a] == int(Phase.FORMULATING) for a in range(self.n))
         out: list[tuple[z3.BoolRef, z3.BitVecRef]] = []
-        proms = []
-        for b in range(self.n):
-            proms += [(p, val) for _, p, _, val, _, _, _ in self.current_promises(v, b)]
-            proms += [(p, val) for _, p, _, val, _ in self.orphan_promises(v, b)]
-        for p, val in proms:
-            out.append((p, val + 1))
+        proms = [p for b in range(self.n) for p in self.all_promises(v, b)]
+        for p in proms:
+            out.append((p.present, p.valid + 1))
             for lt in self.scn.lookaheads:
-                out.append((z3.And(p, formulating, z3.UGT(val + shift, v.now + lt)), val + shift - lt))
+                opens = z3.UGT(p.valid + shift, v.now + self.time(lt))
+                out.append((z3.And(p.present, formulating, opens), p.valid + shift - self.time(lt)))
         for a in range(self.n):
             notst = v.phase[a] != int(Phase.STALLED)
             out.append((z3.And(notst, v.phase[a] == int(Phase.CYCLE_WAIT)),
-                        v.cycle_start[a] + (o.reformulate_after + 1)))
+                        v.cycle_start[a] + self.time(o.reformulate_after + 1)))
             disp = z3.And(notst, v.has_goal[a], v.gmode[a] == int(Mode.DISPATCHED))
             out.append((z3.And(disp, v.running[a]), v.ends_at[a]))
             has, t = self.timeout_of(v, a)
-            out.append((z3.And(disp, z3.Not(v.running[a]), z3.ULT(v.pos[a], self.plan_len(v, a)), has),
-                        v.waiting[a] + t))
+            pending = z3.And(disp, z3.Not(v.running[a]), z3.ULT(v.pos[a], self.plan_len(v, a)), has)
+            out.append((pending, v.waiting[a] + t))
         return out
 
     def next_event(self, v: StateVars) -> tuple[z3.BoolRef, z3.BitVecRef]:
         key = ("next",)
         if key not in v.cache:
-            has, best = z3.BoolVal(False), _bv(0)
+            has, best = z3.BoolVal(False), self.time(0)
             for p, t in self.event_times(v):
                 ok = z3.And(p, z3.UGT(t, v.now))
                 best = z3.If(ok, z3.If(has, z3.If(z3.ULT(t, best), t, best), t), best)
@@ -385,33 +486,28 @@ class Encoding:
             v.cache[key] = (z3.simplify(has), best)
         return v.cache[key]
 
-    def guard_advance_time(self, v: StateVars) -> z3.BoolRef:
-        has, _ = self.next_event(v)
-        return z3.And(z3.Not(v.ended), has, z3.Not(self.urgent(v)))
-
     def deadlocked(self, v: StateVars) -> z3.BoolRef:
         """Not final, and no step but stall_agent can fire: executive.is_deadlocked."""
         return z3.And(z3.Not(v.ended), z3.Not(self.urgent(v)), z3.Not(self.guard_advance_time(v)))
 
     # ============================================================================ effects
-    def clear_goal(self, v: StateVars, a: int) -> Updates:
+    def clear_goal(self, v: StateVars, a: int) -> Writes:
         """The goal's variables back to their canonical 'no goal' values."""
-        u: Updates = {f"has_goal{a}": z3.BoolVal(False)}
-        for name in ("gslot", "gmode", "gout", "gfat", "gdat", "gpfrom", "variant", "pos", "ends_at", "waiting"):
-            w = getattr(v, name)[a].size()
-            u[f"{name}{a}"] = _bv(0, w)
-        u[f"gpb{a}"] = u[f"running{a}"] = z3.BoolVal(False)
+        u = Writes(v)
+        u[v.has_goal[a]] = u[v.gpb[a]] = u[v.running[a]] = False
+        for var in (v.gslot, v.gmode, v.gout, v.gfat, v.gdat, v.gpfrom, v.variant, v.pos,
+                    v.ends_at, v.waiting):
+            u[var[a]] = 0
         for c in range(self.n):
-            u[f"from_cur{a}_{c}"] = z3.BoolVal(False)
-            u[f"from_slot{a}_{c}"] = _bv(0, self.lay.slot_bits)
-            u[f"from_fat{a}_{c}"] = _bv(0)
+            u[v.from_cur[a][c]] = False
+            u[v.from_slot[a][c]] = u[v.from_fat[a][c]] = 0
         for r in self.scn.resources:
-            u[f"req{a}_{r}"] = u[f"acq{a}_{r}"] = z3.BoolVal(False)
+            u[v.req[a][r]] = u[v.acq[a][r]] = False
         for r in self.lay.base_resources:
-            u[f"delayed{a}_{r}"] = z3.BoolVal(False)
+            u[v.delayed[a][r]] = False
         return u
 
-    def commit_values(self, v: StateVars, a: int, s: int, fat: z3.BitVecRef) -> Updates:
+    def commit_values(self, v: StateVars, a: int, s: int, fat: z3.BitVecRef) -> Writes:
         """executive.commit for slot s: required, delayed, plan variant, from-goals."""
         scn, o = self.scn, self.scn.options
         slot = scn.slots[s]
@@ -419,34 +515,42 @@ class Encoding:
         fg = {b: _or(c for k, c in zp.from_goals.items() if k[0] == "cur" and k[1] == b)
               for b in range(self.n)}
         current = {b: z3.And(z3.Not(zp.sat), fg[b], self.promising(v, b)) for b in range(self.n)}
-        u: Updates = {f"has_goal{a}": z3.BoolVal(True), f"gslot{a}": _bv(s, self.lay.slot_bits),
-                      f"gfat{a}": fat, f"gdat{a}": _bv(NONE_TIME), f"gpb{a}": z3.Not(zp.sat),
-                      f"gpfrom{a}": z3.If(z3.Or(zp.sat, z3.Not(zp.from_.has)), _bv(NONE_TIME), zp.from_.t),
-                      f"pos{a}": _bv(0, 4), f"running{a}": z3.BoolVal(False),
-                      f"ends_at{a}": _bv(NONE_TIME), f"waiting{a}": _bv(NONE_TIME)}
+        u = Writes(v)
+        u[v.has_goal[a]], u[v.gslot[a]], u[v.gfat[a]] = True, s, fat
+        u[v.gdat[a]] = u[v.ends_at[a]] = u[v.waiting[a]] = self.w.none_time
+        u[v.gpb[a]] = z3.Not(zp.sat)
+        u[v.gpfrom[a]] = z3.If(z3.Or(zp.sat, z3.Not(zp.from_.has)), self.none_time(), zp.from_.t)
+        u[v.pos[a]], u[v.running[a]] = 0, False
         for b in range(self.n):
-            u[f"from_cur{a}_{b}"] = current[b]
-            u[f"from_slot{a}_{b}"] = z3.If(current[b], v.gslot[b], _bv(0, self.lay.slot_bits))
-            u[f"from_fat{a}_{b}"] = z3.If(current[b], v.gfat[b], _bv(0))
+            u[v.from_cur[a][b]] = current[b]
+            u[v.from_slot[a][b]] = z3.If(current[b], v.gslot[b], self.small(0, v.gslot[b]))
+            u[v.from_fat[a][b]] = z3.If(current[b], v.gfat[b], self.time(0))
         delayed = {}
         for r in self.lay.base_resources:
             held = _or(z3.And(current[b], self.slot_needs(v, b, r)) for b in range(self.n))
             delayed[r] = (z3.And(z3.Not(zp.sat), held) if o.promise_resources and r in slot.resources
                           else z3.BoolVal(False))
-            u[f"delayed{a}_{r}"] = delayed[r]
+            u[v.delayed[a][r]] = delayed[r]
         for r in scn.resources:
-            u[f"req{a}_{r}"] = self._required(r, slot.resources, delayed)
-            u[f"acq{a}_{r}"] = z3.BoolVal(False)
+            u[v.req[a][r]] = self._required(r, slot.resources, delayed)
+            u[v.acq[a][r]] = False
+        self._commit_plan(v, a, slot, u)
+        return u
+
+    def _commit_plan(self, v: StateVars, a: int, slot, u: Writes) -> None:
+        """The first plan-library entry whose `when` holds (executive.choose_plan); with none,
+        planning fails: FINISHED FAILED."""
         val = self.atom_value(v, a)
-        ok, variant = z3.BoolVal(False), _bv(0, 4)
+        ok, variant = z3.BoolVal(False), self.small(0, v.variant[a])
         for vi, plan in reversed(list(enumerate(slot.plans))):
             when = z3.BoolVal(True) if plan.when is None else z3_holds(plan.when, val)
-            variant = z3.If(when, _bv(vi, 4), variant)
+            variant = z3.If(when, self.small(vi, v.variant[a]), variant)
             ok = z3.Or(when, ok)
-        u[f"variant{a}"] = z3.If(ok, variant, _bv(NO_PLAN, 4))
-        u[f"gmode{a}"] = z3.If(ok, _bv(int(Mode.COMMITTED), 4), _bv(int(Mode.FINISHED), 4))
-        u[f"gout{a}"] = z3.If(ok, _bv(int(Outcome.UNKNOWN), 2), _bv(int(Outcome.FAILED), 2))
-        return u
+        u[v.variant[a]] = z3.If(ok, variant, self.small(self.w.no_plan, v.variant[a]))
+        u[v.gmode[a]] = z3.If(ok, self.small(int(Mode.COMMITTED), v.gmode[a]),
+                              self.small(int(Mode.FINISHED), v.gmode[a]))
+        u[v.gout[a]] = z3.If(ok, self.small(int(Outcome.UNKNOWN), v.gout[a]),
+                             self.small(int(Outcome.FAILED), v.gout[a]))
 
     def slot_needs(self, v: StateVars, b: int, r: str) -> z3.BoolRef:
         """b's goal slot is one whose goal class needs resource r."""
@@ -468,88 +572,86 @@ class Encoding:
             return z3.BoolVal(True) if o.semantics == "cx" else delayed[x]
         return z3.Not(delayed[r]) if r in base else z3.BoolVal(False)
 
-    def _commit_for(self, v: StateVars, a: int, slot_sel: z3.BitVecRef, fat: z3.BitVecRef) -> Updates:
+    def _commit_for(self, v: StateVars, a: int, slot_sel: z3.BitVecRef, fat: z3.BitVecRef) -> Writes:
         """commit_values with the slot chosen by the selector (an ite over the agent's slots)."""
         per = {s: self.commit_values(v, a, s, fat) for s in self.scn.agent_slots[a]}
+        out = Writes(v)
         if not per:
-            return {}
-        names = next(iter(per.values())).keys()
-        out: Updates = {}
+            return out
         slots = list(per)
-        for name in names:
-            cases = [(slot_sel == s, per[s][name]) for s in slots[:-1]]
-            out[name] = _select(cases, per[slots[-1]][name])
+        for name in per[slots[-1]].names():
+            cases = [(slot_sel == s, per[s].values[name]) for s in slots[:-1]]
+            out.values[name] = _select(cases, per[slots[-1]].values[name])
         return out
 
-    def effect_formulate_goals(self, v: StateVars, a: int, sel: Selector) -> Updates:
+    def effect_end_scenario(self, v: StateVars, sel: Selector) -> Writes:
+        u = Writes(v)
+        u[v.ended] = True
+        for a in range(self.n):
+            u.update(self.clear_goal(v, a))
+            for t in self.scn.agent_slots[a]:
+                u[v.cand[a][t]] = False
+            for flag, valid, fat in v.orphan[a].values():
+                u[flag], u[valid], u[fat] = False, 0, 0
+        for r in self.scn.resources:
+            u[v.owner[r]] = self.n
+        return u
+
+    def effect_formulate_goals(self, v: StateVars, a: int, sel: Selector) -> Writes:
         u = self._commit_for(v, a, sel.slot, v.now)
         for t in self.scn.agent_slots[a]:
-            u[f"cand{a}_{t}"] = z3.And(self.passes(v, a, t), sel.slot != t)
-        u[f"phase{a}"] = _bv(int(Phase.ACTIVE), 3)
-        u[f"burst_at{a}"] = v.now
+            u[v.cand[a][t]] = z3.And(self.passes(v, a, t), sel.slot != t)
+        u[v.phase[a]] = int(Phase.ACTIVE)
+        u[v.burst_at[a]] = v.now
         return u
 
-    def effect_retry_next_child(self, v: StateVars, a: int, sel: Selector) -> Updates:
-        fat = z3.If(v.burst_at[a] == NONE_TIME, v.now, v.burst_at[a])
+    def effect_retry_next_child(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        fat = z3.If(v.burst_at[a] == self.none_time(), v.now, v.burst_at[a])
         u = self._commit_for(v, a, sel.slot, fat)
         for t in self.scn.agent_slots[a]:
-            u[f"cand{a}_{t}"] = z3.And(v.cand[a][t], sel.slot != t)
-        u[f"phase{a}"] = _bv(int(Phase.ACTIVE), 3)
+            u[v.cand[a][t]] = z3.And(v.cand[a][t], sel.slot != t)
+        u[v.phase[a]] = int(Phase.ACTIVE)
         return u
 
-    def effect_request_locks(self, v: StateVars, a: int, sel: Selector) -> Updates:
-        u: Updates = {}
+    def effect_request_locks(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        u = Writes(v)
         for r in self.scn.resources:
-            u[f"owner_{r}"] = z3.If(v.req[a][r], _bv(a, self.lay.agent_bits), v.owner[r])
-            u[f"acq{a}_{r}"] = v.req[a][r]
+            u[v.owner[r]] = z3.If(v.req[a][r], self.small(a, v.owner[r]), v.owner[r])
+            u[v.acq[a][r]] = v.req[a][r]
         return u
 
-    def effect_reject_goal(self, v: StateVars, a: int, sel: Selector) -> Updates:
+    def effect_reject_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:
         if self.scn.options.bug_reject_to_formulated:
             u = self.clear_goal(v, a)
-            u[f"phase{a}"] = _bv(int(Phase.RETRYING), 3)
+            u[v.phase[a]] = int(Phase.RETRYING)
             for t in self.scn.agent_slots[a]:
-                u[f"cand{a}_{t}"] = z3.Or(v.cand[a][t], v.gslot[a] == t)
+                u[v.cand[a][t]] = z3.Or(v.cand[a][t], v.gslot[a] == t)
             return u
-        return {f"gmode{a}": _bv(int(Mode.FINISHED), 4), f"gout{a}": _bv(int(Outcome.REJECTED), 2)}
+        u = Writes(v)
+        u[v.gmode[a]], u[v.gout[a]] = int(Mode.FINISHED), int(Outcome.REJECTED)
+        return u
 
-    def effect_dispatch_goal(self, v: StateVars, a: int, sel: Selector) -> Updates:
-        u: Updates = {f"gmode{a}": _bv(int(Mode.DISPATCHED), 4), f"gdat{a}": v.now, f"waiting{a}": v.now}
-        me = _bv(a, self.lay.agent_bits)
+    def effect_dispatch_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        u = Writes(v)
+        u[v.gmode[a]], u[v.gdat[a]], u[v.waiting[a]] = int(Mode.DISPATCHED), v.now, v.now
+        me, none = self.small(a, self.w.agent), self.small(self.n, self.w.agent)
         for r in self.scn.resources:
             if is_promise_token(r):
                 drop = z3.And(v.acq[a][r], v.acq[a].get(r[len("PROMISE-"):], z3.BoolVal(False)))
-                u[f"req{a}_{r}"] = z3.And(v.req[a][r], z3.Not(drop))
-                u[f"acq{a}_{r}"] = z3.And(v.acq[a][r], z3.Not(drop))
-                u[f"owner_{r}"] = z3.If(z3.And(drop, v.owner[r] == me), _bv(self.n, self.lay.agent_bits), v.owner[r])
+                u[v.req[a][r]] = z3.And(v.req[a][r], z3.Not(drop))
+                u[v.acq[a][r]] = z3.And(v.acq[a][r], z3.Not(drop))
+                u[v.owner[r]] = z3.If(z3.And(drop, v.owner[r] == me), none, v.owner[r])
             else:
-                u[f"req{a}_{r}"] = z3.Or(v.req[a][r], v.delayed[a][r])
+                u[v.req[a][r]] = z3.Or(v.req[a][r], v.delayed[a][r])
         for t in self.scn.agent_slots[a]:
-            u[f"cand{a}_{t}"] = z3.BoolVal(False)
+            u[v.cand[a][t]] = False
         return u
 
-    def effect_acquire_delayed(self, v: StateVars, a: int, sel: Selector) -> Updates:
-        me, none = _bv(a, self.lay.agent_bits), _bv(self.n, self.lay.agent_bits)
-        rs = self.lay.base_resources
-        u: Updates = {}
-        for i, r in enumerate(rs):
-            tok = promise_token(r)
-            this = sel.res == i
-            u[f"owner_{r}"] = z3.If(this, me, v.owner[r])
-            u[f"acq{a}_{r}"] = z3.Or(this, v.acq[a][r])
-            if tok in v.owner:
-                u[f"owner_{tok}"] = z3.If(z3.And(this, v.owner[tok] == me), none, v.owner[tok])
-                u[f"acq{a}_{tok}"] = z3.And(z3.Not(this), v.acq[a][tok])
-                u[f"req{a}_{tok}"] = z3.And(z3.Not(this), v.req[a][tok])
-        return u
-
-    def effect_start_action(self, v: StateVars, a: int, sel: Selector) -> Updates:
-        return {f"running{a}": z3.BoolVal(True), f"ends_at{a}": v.now + sel.dur + 1}
-
-    def effect_finish_action(self, v: StateVars, a: int, sel: Selector) -> Updates:
+    def effect_finish_action(self, v: StateVars, a: int, sel: Selector) -> Writes:
         """All effects at the end: deletes, then adds (adds win)."""
-        u: Updates = {f"running{a}": z3.BoolVal(False), f"ends_at{a}": _bv(NONE_TIME),
-                      f"pos{a}": v.pos[a] + 1, f"waiting{a}": v.now}
+        u = Writes(v)
+        u[v.running[a]], u[v.ends_at[a]] = False, self.w.none_time
+        u[v.pos[a]], u[v.waiting[a]] = v.pos[a] + 1, v.now
         adds: dict[Atom, list[z3.BoolRef]] = {}
         dels: dict[Atom, list[z3.BoolRef]] = {}
         for s, vi, p, act in self.plan_cases(a):
@@ -559,125 +661,128 @@ class Encoding:
             for x in act.deletes:
                 dels.setdefault(x, []).append(here)
         for x in set(adds) | set(dels):
-            if x in v.fact:
-                name, old = f"fact{atom_name(x)}", v.fact[x]
-            elif x in v.local[a]:
-                name, old = f"local{a}{atom_name(x)}", v.local[a][x]
-            else:
-                continue
-            u[name] = z3.Or(z3.And(old, z3.Not(_or(dels.get(x, [])))), _or(adds.get(x, [])))
+            var = v.fact.get(x, v.local[a].get(x))
+            if var is not None:   # an atom neither shared nor this agent's own: no variable
+                u[var] = z3.Or(z3.And(var, z3.Not(_or(dels.get(x, [])))), _or(adds.get(x, [])))
         return u
 
-    def withdraw(self, v: StateVars, a: int, failed: bool) -> Updates:
+    def withdraw(self, v: StateVars, a: int, failed: bool) -> Writes:
         """executive._withdraw_promises: do-not-invalidate promises (and with the planted bug,
         all promises of a failed goal) become orphans; the rest vanish with the goal."""
         o = self.scn.options
         keep_all = failed and o.bug_keep_promises_on_failure
-        u: Updates = {}
+        u = Writes(v)
         for (s, k), (p, valid, fat) in v.orphan[a].items():
             t = self.scn.slots[s].promises[k]
-            if not (keep_all or (t.dni and o.semantics == "cx")):
+            if not (keep_all or self.survives_goal(t.dni)):
                 continue
-            nv = self.anchor(v, a) + t.offset
-            kept = z3.And(z3.BoolVal(o.use_promises), self.promising(v, a), v.gslot[a] == s, z3.UGE(nv, v.now))
-            u[f"orph{a}_{s}_{k}"] = z3.Or(kept, p)
-            u[f"orph_valid{a}_{s}_{k}"] = z3.If(kept, nv, valid)
-            u[f"orph_fat{a}_{s}_{k}"] = z3.If(kept, v.gfat[a], fat)
+            nv = self.anchor(v, a) + self.time(t.offset)
+            kept = z3.And(z3.BoolVal(o.use_promises), self.promising(v, a), v.gslot[a] == s,
+                          z3.UGE(nv, v.now))
+            u[p] = z3.Or(kept, p)
+            u[valid] = z3.If(kept, nv, valid)
+            u[fat] = z3.If(kept, v.gfat[a], fat)
         return u
 
-    def _fail(self, v: StateVars, a: int) -> Updates:
+    def _fail(self, v: StateVars, a: int) -> Writes:
         u = self.withdraw(v, a, failed=True)
-        u.update({f"gmode{a}": _bv(int(Mode.FINISHED), 4), f"gout{a}": _bv(int(Outcome.FAILED), 2),
-                  f"running{a}": z3.BoolVal(False), f"ends_at{a}": _bv(NONE_TIME)})
+        u[v.gmode[a]], u[v.gout[a]] = int(Mode.FINISHED), int(Outcome.FAILED)
+        u[v.running[a]], u[v.ends_at[a]] = False, self.w.none_time
         return u
 
-    def effect_fail_action(self, v: StateVars, a: int, sel: Selector) -> Updates:
+    def effect_fail_action(self, v: StateVars, a: int, sel: Selector) -> Writes:
         return self._fail(v, a)
 
-    def effect_timeout_action(self, v: StateVars, a: int, sel: Selector) -> Updates:
+    def effect_timeout_action(self, v: StateVars, a: int, sel: Selector) -> Writes:
         return self._fail(v, a)
 
-    def effect_complete_goal(self, v: StateVars, a: int, sel: Selector) -> Updates:
+    def effect_complete_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:
         u = self.withdraw(v, a, failed=False)
-        u.update({f"gmode{a}": _bv(int(Mode.FINISHED), 4), f"gout{a}": _bv(int(Outcome.COMPLETED), 2)})
+        u[v.gmode[a]], u[v.gout[a]] = int(Mode.FINISHED), int(Outcome.COMPLETED)
         return u
 
-    def effect_retract_goal(self, v: StateVars, a: int, sel: Selector) -> Updates:
-        me, none = _bv(a, self.lay.agent_bits), _bv(self.n, self.lay.agent_bits)
-        keep = (v.gout[a] == int(Outcome.FAILED)) if self.scn.options.bug_keep_locks_on_failure else z3.BoolVal(False)
+    def effect_retract_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        me, none = self.small(a, self.w.agent), self.small(self.n, self.w.agent)
+        keep = (v.gout[a] == int(Outcome.FAILED) if self.scn.options.bug_keep_locks_on_failure
+                else z3.BoolVal(False))
         u = self.clear_goal(v, a)
         for r in self.scn.resources:
-            u[f"owner_{r}"] = z3.If(z3.And(z3.Not(keep), v.acq[a][r], v.owner[r] == me), none, v.owner[r])
+            u[v.owner[r]] = z3.If(z3.And(z3.Not(keep), v.acq[a][r], v.owner[r] == me), none, v.owner[r])
         retry = z3.And(v.gout[a] != int(Outcome.COMPLETED), _or(v.cand[a].values()))
-        u[f"phase{a}"] = z3.If(retry, _bv(int(Phase.RETRYING), 3), _bv(int(Phase.CYCLE_WAIT), 3))
+        u[v.phase[a]] = z3.If(retry, self.small(int(Phase.RETRYING), v.phase[a]),
+                              self.small(int(Phase.CYCLE_WAIT), v.phase[a]))
         for t in self.scn.agent_slots[a]:
-            u[f"cand{a}_{t}"] = z3.And(retry, v.cand[a][t])
+            u[v.cand[a][t]] = z3.And(retry, v.cand[a][t])
         return u
 
-    def effect_reformulate_maintain(self, v: StateVars, a: int, sel: Selector) -> Updates:
-        return {f"phase{a}": _bv(int(Phase.FORMULATING), 3), f"cycle_start{a}": v.now,
-                f"burst_at{a}": _bv(NONE_TIME)}
-
-    def effect_stall_agent(self, v: StateVars, a: int, sel: Selector) -> Updates:
-        return {f"phase{a}": _bv(int(Phase.STALLED), 3)}
-
-    def effect_end_scenario(self, v: StateVars, sel: Selector) -> Updates:
-        u: Updates = {"ended": z3.BoolVal(True)}
-        for a in range(self.n):
-            u.update(self.clear_goal(v, a))
-            for t in self.scn.agent_slots[a]:
-                u[f"cand{a}_{t}"] = z3.BoolVal(False)
-            for (s, k) in v.orphan[a]:
-                u[f"orph{a}_{s}_{k}"] = z3.BoolVal(False)
-                u[f"orph_valid{a}_{s}_{k}"] = _bv(0)
-                u[f"orph_fat{a}_{s}_{k}"] = _bv(0)
-        for r in self.scn.resources:
-            u[f"owner_{r}"] = _bv(self.n, self.lay.agent_bits)
+    def effect_reformulate_maintain(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        u = Writes(v)
+        u[v.phase[a]], u[v.cycle_start[a]] = int(Phase.FORMULATING), v.now
+        u[v.burst_at[a]] = self.w.none_time
         return u
 
-    def effect_advance_time(self, v: StateVars, sel: Selector) -> Updates:
+    def effect_acquire_delayed(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        me, none = self.small(a, self.w.agent), self.small(self.n, self.w.agent)
+        u = Writes(v)
+        for i, r in enumerate(self.lay.base_resources):
+            tok = promise_token(r)
+            this = sel.res == i
+            u[v.owner[r]] = z3.If(this, me, v.owner[r])
+            u[v.acq[a][r]] = z3.Or(this, v.acq[a][r])
+            if tok in v.owner:
+                u[v.owner[tok]] = z3.If(z3.And(this, v.owner[tok] == me), none, v.owner[tok])
+                u[v.acq[a][tok]] = z3.And(z3.Not(this), v.acq[a][tok])
+                u[v.req[a][tok]] = z3.And(z3.Not(this), v.req[a][tok])
+        return u
+
+    def effect_start_action(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        """RUNNING; it ends in second now + d + 1 (the integer-second loop, docs/steps.md)."""
+        u = Writes(v)
+        u[v.running[a]], u[v.ends_at[a]] = True, v.now + sel.dur + 1
+        return u
+
+    def effect_stall_agent(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        u = Writes(v)
+        u[v.phase[a]] = int(Phase.STALLED)
+        return u
+
+    def effect_advance_time(self, v: StateVars, sel: Selector) -> Writes:
         _, t = self.next_event(v)
-        u: Updates = {"now": t}
+        u = Writes(v)
+        u[v.now] = t
         for a in range(self.n):
-            for (s, k), (p, valid, fat) in v.orphan[a].items():
+            for p, valid, fat in v.orphan[a].values():
                 gone = z3.And(p, z3.ULT(valid, t))
-                u[f"orph{a}_{s}_{k}"] = z3.And(p, z3.Not(gone))
-                u[f"orph_valid{a}_{s}_{k}"] = z3.If(gone, _bv(0), valid)
-                u[f"orph_fat{a}_{s}_{k}"] = z3.If(gone, _bv(0), fat)
+                u[p] = z3.And(p, z3.Not(gone))
+                u[valid] = z3.If(gone, self.time(0), valid)
+                u[fat] = z3.If(gone, self.time(0), fat)
         return u
 
     # ============================================================================ relation
-    def step_cases(self, v: StateVars, sel: Selector) -> list[tuple[str, int | None, z3.BoolRef, Updates]]:
-        """(kind, agent, guard, updates) for every (kind, agent) the selector can pick."""
+    def step_cases(self, v: StateVars, sel: Selector) -> list[StepCase]:
+        """One case per (row of the step table, agent) the selector can pick."""
         out = []
-        out.append(("end_scenario", None, self.guard_end_scenario(v), self.effect_end_scenario(v, sel)))
-        out.append(("advance_time", None, self.guard_advance_time(v), self.effect_advance_time(v, sel)))
-        for a in range(self.n):
-            for kind in STEP_KINDS:
-                if kind in ("end_scenario", "advance_time"):
-                    continue
-                out.append((kind, a, self.guard_for(v, kind, a, sel), getattr(self, f"effect_{kind}")(v, a, sel)))
+        total = sum(len(list(self._agents(k))) for k in STEPS)
+        for kind in STEPS:
+            effect = getattr(self, f"effect_{kind.name}")
+            for a in self._agents(kind):
+                if self.on_build is not None:
+                    who = "" if a is None else f" of {self.scn.agents[a]}"
+                    self.on_build(f"{kind.name}{who}", len(out), total)
+                writes = effect(v, sel) if a is None else effect(v, a, sel)
+                out.append(StepCase(kind, a, self.guard_for(v, kind, a, sel), writes))
         return out
 
-    def guard_for(self, v: StateVars, kind: str, a: int, sel: Selector) -> z3.BoolRef:
-        if kind == "formulate_goals":
-            return _or(z3.And(sel.slot == s, self.guard_formulate_goals(v, a, s)) for s in self.scn.agent_slots[a])
-        if kind == "retry_next_child":
-            return _or(z3.And(sel.slot == s, self.guard_retry_next_child(v, a, s)) for s in self.scn.agent_slots[a])
-        if kind == "acquire_delayed":
-            return _or(z3.And(sel.res == i, self.guard_acquire_delayed(v, a, r))
-                       for i, r in enumerate(self.lay.base_resources))
-        if kind == "start_action":
-            return self.guard_start_action(v, a, sel.dur)
-        return getattr(self, f"guard_{kind}")(v, a)
-
-    def picked(self, sel: Selector, kind: str, a: int | None) -> z3.BoolRef:
-        k = z3.BitVecVal(STEP_KINDS.index(kind), 5)
+    def picked(self, sel: Selector, kind: StepKind | str, a: int | None) -> z3.BoolRef:
+        """The selector picks this row (and, for an agent's row, this agent)."""
+        name = kind if isinstance(kind, str) else kind.name
+        k = z3.BitVecVal(STEP_NAMES.index(name), self.w.kind)
         return sel.kind == k if a is None else z3.And(sel.kind == k, sel.who == a)
 
     def transition(self, i: int) -> z3.BoolRef:
         """T(i): state i → state i+1 by exactly one enabled labelled step.  Each variable takes
-        the value of the picked step's effect if it names it, and keeps its value otherwise."""
+        the value of the picked step's effect if it is in that step's write set, and keeps its
+        value otherwise (the frame)."""
         return self.instance(("T",), self._transition, i)
 
     # ---------------------------------------------------------------------------- shifting
@@ -700,74 +805,67 @@ class Encoding:
         for src, dst in ((self.sv(0), self.sv(i)), (self.sv(1), self.sv(i + 1))):
             a, b = src.all_vars(), dst.all_vars()
             pairs += [(a[n], b[n]) for n in a]
-        s0, si = self.sel(0), self.sel(i)
-        pairs += [(getattr(s0, f), getattr(si, f)) for f in ("kind", "who", "slot", "dur", "res")]
+        pairs += list(zip(self.sel(0).fields(), self.sel(i).fields()))
         return pairs
 
     def _transition(self, i: int) -> z3.BoolRef:
         v, w, sel = self.sv(i), self.sv(i + 1), self.sel(i)
         cases = self.step_cases(v, sel)
-        conj = [_or(z3.And(self.picked(sel, k, a), g) for k, a, g, _ in cases)]
+        conj = [_or(z3.And(self.picked(sel, c.kind, c.agent), c.guard) for c in cases)]
         conj.append(self.canonical_selector(sel))
-        writes: dict[str, list[tuple[z3.BoolRef, z3.ExprRef]]] = {}
-        for k, a, _, upd in cases:
-            p = self.picked(sel, k, a)
-            for name, e in upd.items():
-                writes.setdefault(name, []).append((p, e))
         cur, nxt = v.all_vars(), w.all_vars()
-        for name, var in nxt.items():
-            conj.append(var == _select(writes.get(name, []), cur[name]))
+        conj += [nxt[name] == self.next_value(name, cur[name], cases, sel) for name in nxt]
         return z3.And(conj)
+
+    def next_value(self, name: str, var: z3.ExprRef, cases: list[StepCase], sel: Selector
+                   ) -> z3.ExprRef:
+        """The value of `name` after the picked step: its write, or `var` (the frame)."""
+        writers = [(self.picked(sel, c.kind, c.agent), c.writes.values[name])
+                   for c in cases if name in c.writes.values]
+        return _select(writers, var)
 
     def canonical_selector(self, sel: Selector) -> z3.BoolRef:
         """Arguments a step does not use are 0, so each labelled step is one selector value."""
-        uses_slot = _or(sel.kind == STEP_KINDS.index(k) for k in ("formulate_goals", "retry_next_child"))
-        uses_dur = sel.kind == STEP_KINDS.index("start_action")
-        uses_res = sel.kind == STEP_KINDS.index("acquire_delayed")
-        is_global = _or(sel.kind == STEP_KINDS.index(k) for k in ("end_scenario", "advance_time"))
-        return z3.And(z3.Implies(z3.Not(uses_slot), sel.slot == 0), z3.Implies(z3.Not(uses_dur), sel.dur == 0),
-                      z3.Implies(z3.Not(uses_res), sel.res == 0), z3.Implies(is_global, sel.who == 0))
+        conj = []
+        for field, arg in (("slot", "goal"), ("dur", "duration"), ("res", "resource")):
+            users = [k for k in STEPS if k.arg == arg]
+            conj.append(z3.Implies(z3.Not(_or(self.picked(sel, k, None) for k in users)),
+                                   getattr(sel, field) == 0))
+        globals_ = [k for k in STEPS if k.scope == "global"]
+        conj.append(z3.Implies(_or(self.picked(sel, k, None) for k in globals_), sel.who == 0))
+        return z3.And(conj)
 
     def decode_step(self, model: z3.ModelRef, i: int) -> Step:
         """The executive-level step picked by transition i in a model."""
         sel = self.sel(i)
         ev = lambda x: model.eval(x, model_completion=True).as_long()  # noqa: E731
-        kind = STEP_KINDS[ev(sel.kind)]
-        if kind == "end_scenario":
-            return Step(kind)
-        if kind == "advance_time":
-            return Step(kind, None, (("to", ev(self.sv(i + 1).now)),))
-        a = ev(sel.who)
-        if kind in ("formulate_goals", "retry_next_child"):
-            return Step(kind, a, (("goal", ev(sel.slot)),))
-        if kind == "start_action":
-            return Step(kind, a, (("duration", ev(sel.dur)),))
-        if kind == "acquire_delayed":
-            return Step(kind, a, (("resource", self.lay.base_resources[ev(sel.res)]),))
-        return Step(kind, a)
+        kind = STEPS[ev(sel.kind)]
+        a = None if kind.scope == "global" else ev(sel.who)
+        if kind.arg is None:
+            return Step(kind.name, a)
+        if kind.arg == "to":
+            return Step(kind.name, a, (("to", ev(self.sv(i + 1).now)),))
+        x = ev(getattr(sel, ARG_FIELD[kind.arg]))
+        value = self.lay.base_resources[x] if kind.arg == "resource" else x
+        return Step(kind.name, a, ((kind.arg, value),))
 
     def step_equals(self, i: int, step: Step) -> z3.BoolRef:
         """The selector of transition i picks exactly this executive step."""
         sel = self.sel(i)
-        ch = dict(step.choice)
-        conj = [self.picked(sel, step.name, step.agent)]
-        if step.name in ("formulate_goals", "retry_next_child"):
-            conj.append(sel.slot == int(ch["goal"]))
-        if step.name == "start_action":
-            conj.append(sel.dur == int(ch["duration"]))
-        if step.name == "acquire_delayed":
-            conj.append(sel.res == self.lay.base_resources.index(str(ch["resource"])))
+        kind = BY_NAME[step.name]
+        conj = [self.picked(sel, kind, step.agent)]
+        if kind.arg in ARG_FIELD:
+            x = step.arg(kind.arg)
+            value = self.lay.base_resources.index(str(x)) if kind.arg == "resource" else int(x)
+            conj.append(getattr(sel, ARG_FIELD[kind.arg]) == value)
         return z3.And(conj)
 
-
-def writes_of(enc: Encoding, kind: str) -> set[str]:
-    """The variables a step kind may change (its declared support), for the support check."""
-    v, sel = enc.sv(0), enc.sel(0)
-    names: set[str] = set()
-    for k, a, _, upd in enc.step_cases(v, sel):
-        if k == kind:
-            names |= set(upd)
-    return names
+    def writes_of(self, kind: str) -> set[str]:
+        """The variables a step kind may change (its write set), over all agents."""
+        v, sel = self.sv(0), self.sel(0)
+        return {name for c in self.step_cases(v, sel) if c.kind.name == kind
+                for name in c.writes.names()}
 
 
-__all__ = ["Encoding", "STEP_KINDS", "Unsupported", "z3_holds", "writes_of"]
+__all__ = ["Encoding", "Selector", "StepCase", "ZActivePromise", "Unsupported", "z3_holds",
+           "ARG_FIELD"]

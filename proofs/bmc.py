@@ -181,7 +181,7 @@ def bmc(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, depth: int = 20
 
     Stops a property at its first violation.  A solver `unknown`, or the time budget running
     out, ends the remaining properties as unknown with the reason and the depth reached."""
-    enc = Encoding(scn)
+    enc = Encoding.for_depth(scn, depth)
     run = _Run(scn, enc, Unrolling(enc, solver), budget, list(properties))
     for k in range(depth + 1):
         if k > 0:

@@ -313,7 +313,7 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
     if n > max_states:
         return dict.fromkeys(names, f"{n} states are too many to certify (limit {max_states})")
     try:
-        enc = Encoding(exp.scn)
+        enc = Encoding(exp.scn, max(s.now for s in exp.graph.nodes))
     except Unsupported as exc:
         return dict.fromkeys(names, f"the encoding does not cover this scenario ({exc})")
     vals = [encode_state(enc.lay, s) for s in exp.graph.nodes]
@@ -350,7 +350,7 @@ def bmc_reachable_levels(scn: Scenario, depth: int, *, max_states: int = 5_000) 
     of the z3 encoding: all values of sv(k) under init ∧ T(0) ∧ … ∧ T(k-1), enumerated with a
     blocking clause ¬(sv(k) = value) per value found.  Raises StateLimitExceeded when one
     depth has more than `max_states` values (this is for tiny scenarios)."""
-    enc = Encoding(scn)
+    enc = Encoding.for_depth(scn, depth)
     solver = z3.SolverFor("QF_BV")   # incremental QF_BV: 3x faster than z3.Solver() here
     solver.add(enc.init(enc.sv(0)))
     out: list[set[State]] = []

@@ -13,10 +13,9 @@ import networkx as nx
 import z3
 
 from promisecheck.encodings.formula_z3 import z3_all as _and, z3_any as _or
-from promisecheck.encodings.layout import NONE_TIME
-from promisecheck.encodings.transition import STEP_KINDS, Encoding, z3_holds
+from promisecheck.encodings.transition import Encoding
 from promisecheck.model.executive import (
-    goal_promises, goal_ref, is_deadlocked, next_action, plan_of, promise_anchor, promises, view,
+    goal_promises, goal_ref, is_deadlocked, next_action, promises, view,
 )
 from promisecheck.model.formula import holds
 from promisecheck.model.scenario import Scenario
@@ -153,19 +152,13 @@ def timeout_step_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str |
 
 def timeout_state_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
     v = enc.sv(i)
-    scn, n = enc.scn, enc.n
     bad = []
-    for a in range(n):
-        has, t = enc.timeout_of(v, a)
-        bad.append(z3.And(v.has_goal[a], v.gmode[a] == int(Mode.DISPATCHED), z3.Not(v.running[a]),
-                          v.phase[a] != int(Phase.STALLED), z3.ULT(v.pos[a], enc.plan_len(v, a)), has,
-                          z3.UGT(v.now, v.waiting[a] + t), z3.Not(enc.cond_holds(v, a))))
-        for (sl, k), (p, valid, _) in v.orphan[a].items():
-            tmpl = scn.slots[sl].promises[k]
-            if not (tmpl.dni and scn.options.semantics == "cx"):
-                bad.append(z3.And(p, z3.UGE(valid, v.now)))
-    for r in scn.resources:
-        for o in range(n):
+    for a in range(enc.n):
+        bad.append(enc.times_out(v, a, strict=True))
+        bad += [p.present for p in enc.orphan_promises(v, a)
+                if not enc.survives_goal(z3.is_true(p.dni))]
+    for r in enc.scn.resources:
+        for o in range(enc.n):
             bad.append(z3.And(v.owner[r] == o, z3.Not(z3.And(v.has_goal[o], v.acq[o][r]))))
     return _or(bad)
 
@@ -174,10 +167,10 @@ def timeout_step_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
     v, sel = enc.sv(i), enc.sel(i)
     bad = []
     for a in range(enc.n):
-        started = z3.And(sel.kind == STEP_KINDS.index("start_action"), sel.who == a)
+        started = enc.picked(sel, "start_action", a)
         bad.append(z3.And(started, z3.Not(enc.cond_holds(v, a))))
-        timed = z3.And(sel.kind == STEP_KINDS.index("timeout_action"), sel.who == a)
-        bad.append(z3.And(timed, v.gpb[a], v.gpfrom[a] != NONE_TIME, z3.ULE(v.now, v.gpfrom[a])))
+        timed = enc.picked(sel, "timeout_action", a)
+        bad.append(z3.And(timed, v.gpb[a], v.gpfrom[a] != enc.none_time(), z3.ULE(v.now, v.gpfrom[a])))
     return _or(bad)
 
 
@@ -259,23 +252,27 @@ def lifecycle_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | No
     return None
 
 
-def _zmode(v, a: int, sl: int) -> tuple[z3.BitVecRef, z3.BitVecRef]:
+def _zmode(enc: Encoding, v, a: int, sl: int) -> tuple[z3.BitVecRef, z3.BitVecRef]:
     here = z3.And(v.has_goal[a], v.gslot[a] == sl)
-    m = z3.If(here, v.gmode[a], z3.If(v.cand[a][sl], z3.BitVecVal(int(Mode.FORMULATED), 4),
-                                      z3.BitVecVal(0, 4)))
-    o = z3.If(here, v.gout[a], z3.BitVecVal(0, 2))
+    m = z3.If(here, v.gmode[a], z3.If(v.cand[a][sl], enc.small(int(Mode.FORMULATED), v.gmode[a]),
+                                      enc.small(int(Mode.NONE), v.gmode[a])))
+    o = z3.If(here, v.gout[a], enc.small(int(Outcome.UNKNOWN), v.gout[a]))
     return m, o
 
 
 def lifecycle_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
-    """Some slot's (mode, outcome) pair before and after, packed as one 12-bit code, is no
-    LEGAL code."""
+    """Some slot's (mode, outcome) pair before and after, packed as one code
+    (mode, outcome, mode′, outcome′ side by side), is no LEGAL code."""
     v, w = enc.sv(i), enc.sv(i + 1)
-    legal = sorted({(x[0] << 8) | (x[1] << 6) | (y[0] << 2) | y[1] for x, y in LEGAL})
+    mb, ob = enc.w.mode, enc.w.outcome
+
+    def code(x: tuple[int, int], y: tuple[int, int]) -> int:
+        return (((x[0] << ob | x[1]) << mb | y[0]) << ob) | y[1]
+    legal = sorted({code(x, y) for x, y in LEGAL})
     bad = []
     for a in range(enc.n):
         for sl in enc.scn.agent_slots[a]:
-            (m, o), (m2, o2) = _zmode(v, a, sl), _zmode(w, a, sl)
+            (m, o), (m2, o2) = _zmode(enc, v, a, sl), _zmode(enc, w, a, sl)
             code = z3.Concat(m, o, m2, o2)
             bad.append(z3.Not(_or(code == c for c in legal)))
     return _or(bad)
@@ -326,24 +323,20 @@ def kept_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
     if not enc.scn.options.use_promises:
         return z3.BoolVal(False)
     v, w, sel = enc.sv(i), enc.sv(i + 1), enc.sel(i)
-    advance = sel.kind == STEP_KINDS.index("advance_time")
+    advance = enc.picked(sel, "advance_time", None)
     bad = []
     for b in range(enc.n):
-        val = enc.atom_value(v, b)
         live = v.phase[b] != int(Phase.STALLED)
-        existing = [(z3.And(live, p), neg, valid, atom) for _, p, neg, valid, atom, _, _ in enc.current_promises(v, b)]
-        existing += [(p, neg, valid, atom) for _, p, neg, valid, atom in enc.orphan_promises(v, b)]
-        for p, neg, valid, atom in existing:
-            lit = z3.Not(val(atom)) if neg else val(atom)
-            bad.append(z3.And(advance, p, z3.ULE(v.now, valid), z3.ULT(valid, w.now), z3.Not(lit)))
-        done = z3.And(sel.kind == STEP_KINDS.index("complete_goal"), sel.who == b)
-        for sl in enc.scn.agent_slots[b]:
-            for t in enc.scn.slots[sl].promises:
-                if t.dni and enc.scn.options.semantics == "cx":
-                    continue
-                valid = enc.anchor(v, b) + t.offset
-                lit = z3.Not(val(t.atom)) if t.negated else val(t.atom)
-                bad.append(z3.And(done, v.gslot[b] == sl, z3.UGE(valid, v.now), z3.Not(lit)))
+        done = enc.picked(sel, "complete_goal", b)
+        for p in enc.current_promises(v, b):
+            broken = z3.Not(enc.literal(v, b, p.atom, p.negated))
+            bad.append(z3.And(advance, live, p.present, z3.ULE(v.now, p.valid), z3.ULT(p.valid, w.now),
+                              broken))
+            withdrawn = z3.Not(p.dni) if enc.survives_goal(True) else z3.BoolVal(True)
+            bad.append(z3.And(done, p.present, withdrawn, broken))
+        for p in enc.orphan_promises(v, b):
+            broken = z3.Not(enc.literal(v, b, p.atom, p.negated))
+            bad.append(z3.And(advance, p.present, z3.ULE(v.now, p.valid), z3.ULT(p.valid, w.now), broken))
     return _or(bad)
 
 
