@@ -2,46 +2,68 @@
 code, applied by patching ONE function (or one entry of a dispatch table) for the duration of
 a `with applied(m):` block.  The shipped files are never edited.
 
-Where the buggy function can be a wrapper around the shipped one it is, so the mutant stays
-one bug away from the code as it evolves; the rest are the shipped body with one line changed
-(marked `# BUG`).  Collaborators are looked up through their modules, as the shipped code
-does, so a mutant sees other patches and the shipped code sees the mutant.
+A mutant is either a wrapper around the shipped function (it calls it, so it stays one bug
+away from the code as that evolves) or a *source edit*: the shipped function's own source
+with one snippet replaced, compiled at patch time in the function's module.  An edit whose
+snippet is no longer in the shipped source raises, so a change to the shipped function
+cannot leave a mutant testing old code.
 """
 from __future__ import annotations
 
 import contextlib
+import inspect
+import pkgutil
+import textwrap
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Callable, Iterator
 from unittest import mock
 
-import z3
-
-from promisecheck.encodings import formula_z3, transition
 from promisecheck.encodings.layout import StateVars
 from promisecheck.encodings.transition import Encoding, Selector
-from promisecheck.model import executive, formula
-from promisecheck.model.formula import GNode, GNot, Promised
+from promisecheck.model import executive
 from promisecheck.model.scenario import Scenario
-from promisecheck.model.state import Goal, Mode, Outcome, State
+from promisecheck.model.state import Outcome, State
 
 from . import crosschecks
+
+EX = "promisecheck.model.executive"
+ENC = "promisecheck.encodings.transition.Encoding"
+FZ = "promisecheck.encodings.formula_z3"
+
+
+class StaleMutant(AssertionError):
+    """A source edit's snippet is not (exactly once) in the shipped function any more."""
+
+
+def edited(target: str, old: str, new: str) -> Callable[[], Callable]:
+    """A factory for the shipped function `target` with `old` replaced by `new` in its source."""
+    def make() -> Callable:
+        fn = pkgutil.resolve_name(target)
+        src = textwrap.dedent(inspect.getsource(fn))
+        if src.count(old) != 1:
+            raise StaleMutant(f"{target}: {old!r} occurs {src.count(old)} times in the shipped "
+                              "source, expected once; update the mutant")
+        ns = dict(fn.__globals__)
+        code = "from __future__ import annotations\n" + src.replace(old, new)
+        exec(compile(code, f"<mutant of {target}>", "exec"), ns)  # noqa: S102 - test-only
+        return ns[fn.__name__]
+    return make
+
+
+def wrapper(fn: Callable) -> Callable[[], Callable]:
+    return lambda: fn
+
 
 # The shipped functions the wrappers call, taken once at import (before any patch).
 _effect_advance_time = executive.effect_advance_time
 _effect_retract_goal = executive.EFFECTS["retract_goal"]
 _effect_finish_action = executive.EFFECTS["finish_action"]
-_withdraw_promises = executive._withdraw_promises
-_cx_node = formula._cx_node
 _next_event = Encoding.next_event
 _effect_acquire_delayed = Encoding.effect_acquire_delayed
 
 
-# ============================================================================ executive
-def is_promising_from_commit(scn: Scenario, g: Goal) -> bool:
-    """executive.is_promising with promises active from COMMITTED: issued at formulation."""
-    return g.mode in (Mode.COMMITTED, Mode.DISPATCHED)  # BUG: DISPATCHED only
-
-
+# ============================================================================ wrappers
 def retract_keeps_failed_locks(scn: Scenario, s: State, a: int) -> State:
     """effect_retract_goal without the lock release when the goal FAILED."""
     g = s.agents[a].goal
@@ -56,122 +78,28 @@ def advance_time_one_late(scn: Scenario, s: State, to: int) -> State:
     return _effect_advance_time(scn, s, to + 1)  # BUG: to
 
 
-def advance_ignores_start_action(scn: Scenario, s: State) -> bool:
-    """can_advance_time whose urgency check forgets start_action: time passes while a robot
-    could start its next action."""
-    if s.ended or executive.next_event(scn, s) is None:
-        return False
-    return not any(st.name in executive.PROGRESS_STEPS and st.name != "start_action"  # BUG
-                   for st in executive._discrete_steps(scn, s))
-
-
-def withdraw_keeps_failed_promises(scn: Scenario, s: State, a: int, failed: bool) -> State:
-    """_withdraw_promises that keeps every promise of a failed goal alive as an orphan."""
-    if not failed:
-        return _withdraw_promises(scn, s, a, failed)
-    kept = set(executive.goal_promises(scn, s, a, s.agents[a].goal))  # BUG: only dni ones
-    if not kept:
-        return s
-    return executive._set_agent(s, a, orphans=s.agents[a].orphans | kept)
-
-
 def finish_skips_an_action(scn: Scenario, s: State, a: int) -> State:
     """effect_finish_action that advances the plan position by two."""
     out = _effect_finish_action(scn, s, a)
     return executive._set_goal(out, a, pos=out.agents[a].goal.pos + 1)  # BUG: the shipped effect's + 1 only
 
 
-# ============================================================================ encoding
 FORGOTTEN = "now"
-"""The variable whose frame the `_transition` mutant forgets."""
+"""The variable whose frame the frame mutant forgets."""
 
 
-def transition_forgets_frame(self: Encoding, i: int) -> z3.BoolRef:
-    """Encoding._transition whose frame forgets FORGOTTEN: a step that does not write it
-    leaves it unconstrained."""
-    v, w, sel = self.sv(i), self.sv(i + 1), self.sel(i)
-    cases = self.step_cases(v, sel)
-    conj = [transition._or(z3.And(self.picked(sel, k, a), g) for k, a, g, _ in cases)]
-    conj.append(self.canonical_selector(sel))
-    writes: dict[str, list[tuple[z3.BoolRef, z3.ExprRef]]] = {}
-    for k, a, _, upd in cases:
-        p = self.picked(sel, k, a)
-        for name, e in upd.items():
-            writes.setdefault(name, []).append((p, e))
-    cur, nxt = v.all_vars(), w.all_vars()
-    for name, var in nxt.items():
-        value = var == transition._select(writes.get(name, []), cur[name])
-        if name == FORGOTTEN:  # BUG: no frame, only the writers' values
-            value = z3.Implies(transition._or(p for p, _ in writes.get(name, [])), value)
-        conj.append(value)
-    return z3.And(conj)
-
-
-def guard_timeout_strict(self: Encoding, v: StateVars, a: int) -> z3.BoolRef:
-    """guard_timeout_action with > for >=: the timeout fires a second late."""
-    has, t = self.timeout_of(v, a)
-    return z3.And(self.waiting_action(v, a), has, z3.UGT(v.now, v.waiting[a] + t),  # BUG: UGE
-                  z3.Not(self.cond_holds(v, a)))
-
-
-def next_event_one_late(self: Encoding, v: StateVars) -> tuple[z3.BoolRef, z3.BitVecRef]:
+def next_event_one_late(self: Encoding, v: StateVars):
     """Encoding.next_event one second after the earliest event."""
     has, best = _next_event(self, v)
     return has, best + 1  # BUG: best
 
 
-def deadlocked_without_time(self: Encoding, v: StateVars) -> z3.BoolRef:
-    """Encoding.deadlocked missing the disjunct 'time can advance' of 'something can fire'."""
-    return z3.And(z3.Not(v.ended), z3.Not(self.urgent(v)))  # BUG: ¬guard_advance_time dropped
-
-
-def acquire_delayed_keeps_token(self: Encoding, v: StateVars, a: int, sel: Selector
-                                ) -> dict[str, z3.ExprRef]:
+def acquire_delayed_keeps_token(self: Encoding, v: StateVars, a: int, sel: Selector):
     """Encoding.effect_acquire_delayed without the release of PROMISE-r in the handover."""
     u = _effect_acquire_delayed(self, v, a, sel)
-    return {name: e for name, e in u.items() if not name.startswith("owner_PROMISE-")}  # BUG
-
-
-def urgent_forgets_finish(self: Encoding, v: StateVars) -> z3.BoolRef:
-    """Encoding.urgent that forgets finish_action: time passes over an ended action."""
-    terms = [self.guard_end_scenario(v)]
-    for a in range(self.n):
-        terms += [self.any_enabled(v, k, a) for k in executive.PROGRESS_STEPS
-                  if k not in ("end_scenario", "finish_action")]  # BUG: finish_action is urgent
-    return transition._or(terms)
-
-
-# ============================================================================ From/Until
-def cx_not_unswapped(g: GNode, w: object) -> Promised:
-    """formula._cx_node whose negation flips sat but leaves From and Until in place."""
-    if not isinstance(g, GNot):
-        return _cx_node(g, w)
-    p = formula._cx_node(g.child, w)
-    return Promised(not p.sat, p.from_, p.until, p.from_goals, p.until_goals)  # BUG: swap
-
-
-def z3_paper_not_keeps_goal_maps(b: object, g: GNot, kids: list[formula_z3.ZPromised]
-                                 ) -> formula_z3.ZPromised:
-    """formula_z3's paper negation: From and Until swap, their goal maps stay in place."""
-    k = kids[0]
-    return formula_z3.ZPromised(z3.Not(k.sat), k.until, k.from_,
-                                k.from_goals, k.until_goals)  # BUG: until_goals, from_goals
-
-
-def z3_formulable_closed_window(zp: formula_z3.ZPromised, now: z3.BitVecRef, lookahead: int,
-                                semantics: str = "cx", promises_enabled: bool = True
-                                ) -> z3.BoolRef:
-    """formula_z3.z3_formulable with F − now ≤ lt for F − now < lt (cx)."""
-    if not promises_enabled:
-        return zp.sat
-    width = max(now.size(), lookahead.bit_length()) + 1
-    start, t = z3.ZeroExt(width - now.size(), now), z3.ZeroExt(width - now.size(), zp.from_.t)
-    window = z3.BitVecVal(lookahead, width)
-    if semantics == "cx":
-        promised = z3.And(zp.from_.has, z3.ULE(start, t), z3.ULE(t - start, window))  # BUG: ULT
-    else:
-        promised = z3.And(zp.from_.has, z3.ULE(t, start + window))
-    return z3.Or(zp.sat, promised)
+    u.values = {name: e for name, e in u.values.items()
+                if not name.startswith("owner_PROMISE-")}  # BUG
+    return u
 
 
 # ============================================================================ the table
@@ -182,10 +110,15 @@ class Mutant:
     name: str
     description: str
     target: str
-    new: Callable
+    make: Callable[[], Callable]
     check: str
     space: crosschecks.Space
     item: object = None
+
+    @cached_property
+    def new(self) -> Callable:
+        """The buggy function (built once, when first applied)."""
+        return self.make()
 
     @property
     def patches(self) -> str:
@@ -205,55 +138,70 @@ def applied(m: Mutant) -> Iterator[Mutant]:
         yield m
 
 
-EX = "promisecheck.model.executive"
-ENC = "promisecheck.encodings.transition.Encoding"
 SEEDS = tuple(range(6))
 
 MUTANTS: tuple[Mutant, ...] = (
     Mutant("promises-at-formulation", "promises active from COMMITTED, not from dispatch",
-           f"{EX}.is_promising", is_promising_from_commit,
+           f"{EX}.is_promising",
+           edited(f"{EX}.is_promising", "return g.mode == Mode.DISPATCHED",
+                  "return g.mode in (Mode.COMMITTED, Mode.DISPATCHED)"),
            "one_step_agreement", ("scenario3", SEEDS, 30)),
     Mutant("lock-kept-on-failure", "retract_goal of a FAILED goal does not release its locks",
-           f"{EX}.EFFECTS", retract_keeps_failed_locks,
+           f"{EX}.EFFECTS", wrapper(retract_keeps_failed_locks),
            "trace_inclusion", ("failing-start", tuple(range(10)), 40), item="retract_goal"),
     Mutant("advance-time-one-late", "advance_time lands one second after the next event",
-           f"{EX}.effect_advance_time", advance_time_one_late,
-           "trace_inclusion", ("scenario3", SEEDS, 40)),
+           f"{EX}.EFFECTS", wrapper(advance_time_one_late),
+           "trace_inclusion", ("scenario3", SEEDS, 40), item="advance_time"),
     Mutant("urgency-ignores-start", "time advances while start_action is enabled",
-           f"{EX}.can_advance_time", advance_ignores_start_action,
+           f"{EX}.time_may_advance",
+           edited(f"{EX}.time_may_advance", "st.name in PROGRESS_STEPS",
+                  "st.name in PROGRESS_STEPS and st.name != 'start_action'"),
            "one_step_agreement", ("scenario3", SEEDS, 30)),
     Mutant("promise-kept-on-failure", "a failed goal's promises are not withdrawn",
-           f"{EX}._withdraw_promises", withdraw_keeps_failed_promises,
+           f"{EX}._withdraw_promises",
+           edited(f"{EX}._withdraw_promises", "if keep_all or", "if failed or keep_all or"),
            "one_step_agreement", ("failing-start", SEEDS, 30)),
     Mutant("plan-position-plus-two", "finish_action advances the plan position by two",
-           f"{EX}.EFFECTS", finish_skips_an_action,
+           f"{EX}.EFFECTS", wrapper(finish_skips_an_action),
            "one_step_agreement", ("scenario3", SEEDS, 30), item="finish_action"),
     Mutant("frame-forgets-now", f"the frame forgets `{FORGOTTEN}`: every step but advance_time "
-           "leaves it unconstrained", f"{ENC}._transition", transition_forgets_frame,
+           "leaves it unconstrained", f"{ENC}.next_value",
+           edited(f"{ENC}.next_value", "return _select(writers, var)",
+                  f"return _select(writers, var if name != {FORGOTTEN!r} "
+                  "else z3.FreshConst(var.sort()))"),
            "one_step_agreement", ("scenario3", SEEDS, 30)),
     Mutant("timeout-guard-strict", "timeout_action guard now > waiting + timeout for >=",
-           f"{ENC}.guard_timeout_action", guard_timeout_strict,
+           f"{ENC}.times_out",
+           edited(f"{ENC}.times_out", "z3.UGT if strict else z3.UGE", "z3.UGT if strict else z3.UGT"),
            "one_step_agreement", ("bug-timeout-shorter-than-promise", SEEDS, 30)),
     Mutant("next-event-one-late", "the encoding's next event is one second late",
-           f"{ENC}.next_event", next_event_one_late,
+           f"{ENC}.next_event", wrapper(next_event_one_late),
            "trace_inclusion", ("scenario3", SEEDS, 40)),
     Mutant("deadlock-missing-disjunct", "deadlocked ignores that time can advance",
-           f"{ENC}.deadlocked", deadlocked_without_time,
+           f"{ENC}.deadlocked",
+           edited(f"{ENC}.deadlocked", ", z3.Not(self.guard_advance_time(v)))", ")"),
            "catalogue_verdicts", ("scenario3", "deadlock_freedom", 8)),
     Mutant("handover-keeps-token", "acquire_delayed does not release PROMISE-r",
-           f"{ENC}.effect_acquire_delayed", acquire_delayed_keeps_token,
+           f"{ENC}.effect_acquire_delayed", wrapper(acquire_delayed_keeps_token),
            "one_step_agreement", ("handover", SEEDS, 30)),
     Mutant("urgency-forgets-finish", "time advances while finish_action is enabled",
-           f"{ENC}.urgent", urgent_forgets_finish,
+           f"{ENC}.urgent",
+           edited(f"{ENC}.urgent", "for k in PROGRESS_STEPS",
+                  "for k in PROGRESS_STEPS if k != 'finish_action'"),
            "one_step_agreement", ("scenario3", SEEDS, 30)),
     Mutant("cx-not-unswapped", "cx negation keeps From and Until in place",
-           "promisecheck.model.formula._cx_node", cx_not_unswapped,
+           "promisecheck.model.formula._cx_node",
+           edited("promisecheck.model.formula._cx_node", "return _swap(_cx_node(child, w))",
+                  "p = _cx_node(child, w)\n            return Promised(not p.sat, p.from_, "
+                  "p.until, p.from_goals, p.until_goals)"),
            "formula_agreement", "cx"),
-    Mutant("z3-paper-not-goal-maps", "z3 paper negation swaps From/Until but not their goal maps",
-           "promisecheck.encodings.formula_z3._PAPER", z3_paper_not_keeps_goal_maps,
-           "formula_agreement", "paper", item=GNot),
+    Mutant("z3-not-goal-maps", "z3 negation swaps From/Until but not their goal maps",
+           f"{FZ}._swap",
+           edited(f"{FZ}._swap", "p.until_goals, p.from_goals)", "p.from_goals, p.until_goals)"),
+           "formula_agreement", "paper"),
     Mutant("z3-lookahead-closed", "z3 cx lookahead window F − now ≤ lt for < lt",
-           "promisecheck.encodings.formula_z3.z3_formulable", z3_formulable_closed_window,
+           f"{FZ}.z3_formulable",
+           edited(f"{FZ}.z3_formulable", "z3.ULT(t - start, window)", "z3.ULE(t - start, window)"),
            "formula_agreement", "cx"),
 )
 
