@@ -90,3 +90,13 @@ def test_hypothesis_alone_finds_formula_mutants(m: Mutant) -> None:
     assert found is not None, m.name
     clean = crosschecks.formula_run(crosschecks.Context(), found[0])
     assert clean is None, (m.name, found, clean)
+
+
+def test_a_stale_source_edit_is_refused() -> None:
+    """An edit whose snippet is gone from the shipped function raises instead of testing old
+    code; a present snippet compiles."""
+    from .mutants import EX, StaleMutant, edited
+    with pytest.raises(StaleMutant, match="occurs 0 times"):
+        edited(f"{EX}.is_promising", "return g.mode == Mode.NOWHERE", "return True")()
+    fn = edited(f"{EX}.is_promising", "return g.mode == Mode.DISPATCHED", "return True")()
+    assert fn(None, None) is True
