@@ -95,8 +95,10 @@ def test_hypothesis_alone_finds_formula_mutants(m: Mutant) -> None:
 def test_a_stale_source_edit_is_refused() -> None:
     """An edit whose snippet is gone from the shipped function raises instead of testing old
     code; a present snippet compiles."""
+    from promisecheck.model.state import Mode
+
     from .mutants import EX, StaleMutant, edited
     with pytest.raises(StaleMutant, match="occurs 0 times"):
         edited(f"{EX}.is_promising", "return g.mode == Mode.NOWHERE", "return True")()
-    fn = edited(f"{EX}.is_promising", "return g.mode == Mode.DISPATCHED", "return True")()
-    assert fn(None, None) is True
+    fn = edited(f"{EX}.is_promising", "if scn.options.bug_promises_at_formulation:", "if True:")()
+    assert fn(None, types.SimpleNamespace(mode=Mode.COMMITTED)) is True
