@@ -1,9 +1,13 @@
 """Bounded model checking with an incremental z3 solver, typed verdicts, replayed traces.
 
 Depth k means exactly k transitions: states 0..k are checked against the state claims and
-transitions 0..k-1 against the step claims.  A counterexample is decoded into executive steps
-and replayed on the executive; only a trace that replays, state for state, is reported as a
-violation.
+transitions 0..k-1 against the step claims.  A counterexample is handed back to the system
+(proofs/system.py), which replays it on the reference executive; only a trace that replays,
+state for state, is reported as a violation.
+
+An interrupt (Ctrl-C) ends the run: z3 answers a query it was interrupted in with `unknown`,
+and that solver is never asked again; the verdicts reached so far are kept and every open
+property becomes unknown with the reason "interrupted".
 """
 from __future__ import annotations
 
@@ -12,88 +16,30 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import z3
-
-from promisecheck.encodings.layout import decode_state, encode_state, model_values
-from promisecheck.encodings.transition import Encoding
-from promisecheck.model.executive import apply_step, initial_state
 from promisecheck.model.errors import PromisecheckError
 from promisecheck.model.scenario import Scenario
-from promisecheck.model.state import State, Step
-from promisecheck.properties.claims import CLAIMS, PROPERTIES
-
-HOLDS_TO_DEPTH = "no counterexample up to depth"
-VIOLATED = "violated"
-UNKNOWN = "unknown"
-PROVED = "proved"
-
-
-@dataclass
-class Counterexample:
-    property: str
-    steps: list[Step]
-    states: list[State]
-    message: str
-
-
-@dataclass
-class Verdict:
-    """One property's result.  `depth` is the depth fully checked (or where it was violated)."""
-    property: str
-    status: str
-    depth: int
-    reason: str = ""
-    trace: Counterexample | None = None
-    seconds: float = 0.0
-
-    def describe(self) -> str:
-        if self.status == HOLDS_TO_DEPTH:
-            return f"{HOLDS_TO_DEPTH} {self.depth}"
-        if self.status == VIOLATED:
-            return f"violated at depth {self.depth}: {self.reason}"
-        if self.status == UNKNOWN:
-            return f"unknown after depth {self.depth}: {self.reason}"
-        return f"proved ({self.reason})"
-
-
-@dataclass
-class Progress:
-    depth: int
-    seconds: float
-    open: list[str] = field(default_factory=list)
-
-
-def _replay(scn: Scenario, enc: Encoding, model: z3.ModelRef, length: int
-            ) -> tuple[list[Step], list[State], str | None]:
-    """Decode transitions 0..length-1 and run them on the executive, comparing every state."""
-    s = initial_state(scn)
-    steps, states = [], [s]
-    for t in range(length):
-        step = enc.decode_step(model, t)
-        try:
-            s = apply_step(scn, s, step)
-        except PromisecheckError as exc:
-            return steps, states, f"step {t} {step.name} does not replay: {exc}"
-        want = decode_state(enc.lay, model_values(enc.sv(t + 1), model))
-        if s != want:
-            return steps, states, f"state {t + 1} after {step.name} differs between encoding and executive"
-        steps.append(step)
-        states.append(s)
-    return steps, states, None
-
-
-def _concrete_message(scn: Scenario, name: str, states: list[State], steps: list[Step],
-                      at: int, kind: str) -> str | None:
-    for claim in CLAIMS[name]:
-        if claim.kind != kind:
-            continue
-        msg = (claim.concrete(scn, states[at]) if kind == "state"
-               else claim.concrete(scn, states[at], steps[at], states[at + 1]))
-        if msg:
-            return msg
-    return None
-
+from promisecheck.proofs.system import ScenarioSystem, SymbolicSystem
+from promisecheck.proofs.verdict import (
+    HOLDS_TO_DEPTH,
+    INTERRUPTED,
+    PROVED,
+    UNKNOWN,
+    VIOLATED,
+    Counterexample,
+    Progress,
+    Status,
+    Verdict,
+)
+from promisecheck.properties.claims import PROPERTIES
 
 SOLVERS = ("incremental-bv", "incremental-smt", "fresh-bv")
+INTERRUPT_REASONS = ("interrupted from keyboard", "interrupted", "canceled")
+"""z3's reason_unknown() after a query was cancelled: by Ctrl-C, unless our own time budget
+ran out (then the reason is ours, "timeout", or "canceled" at the deadline)."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """z3 was interrupted in a query (Ctrl-C); its solver must not be trusted afterwards."""
 
 
 class Unrolling:
@@ -102,14 +48,13 @@ class Unrolling:
     `incremental-bv` (the default) keeps one z3 QF_BV solver (bit-blasting into an incremental
     SAT solver) and guards each query by an assumption literal; `incremental-smt` does the same
     with z3's general SMT core; `fresh-bv` poses each query to a new QF_BV solver.  Measured
-    side by side in benchmarks/bmc_solvers.py.  The transitions are built once in Python either
-    way (Encoding.instance)."""
+    side by side in benchmarks/bmc_solvers.py.  The transitions are built by the system."""
 
-    def __init__(self, enc: Encoding, solver: str = "incremental-bv") -> None:
+    def __init__(self, system: SymbolicSystem, solver: str = "incremental-bv") -> None:
         if solver not in SOLVERS:
             raise PromisecheckError(f"unknown solver {solver!r}: expected one of {', '.join(SOLVERS)}")
-        self.enc, self.mode, self.k = enc, solver, 0
-        self.frames: list[z3.BoolRef] = [enc.init(enc.sv(0))]
+        self.system, self.mode, self.k = system, solver, 0
+        self.frames: list[z3.BoolRef] = [system.init()]
         self.inc = (z3.SolverFor("QF_BV") if solver == "incremental-bv" else z3.Solver()
                     if solver == "incremental-smt" else None)
         if self.inc is not None:
@@ -119,7 +64,7 @@ class Unrolling:
 
     def extend(self) -> None:
         """One more transition: k → k + 1."""
-        t = self.enc.transition(self.k)
+        t = self.system.trans(self.k)
         self.frames.append(t)
         if self.inc is not None:
             self.inc.add(t)
@@ -145,13 +90,13 @@ class Unrolling:
 @dataclass
 class _Run:
     """One bmc call's bookkeeping: what is still open, the verdicts so far, the clock."""
-    scn: Scenario
-    enc: Encoding
-    unroll: Unrolling
+    system: SymbolicSystem
+    unroll: Unrolling | None
     budget: float | None
     open_: list[str]
     verdicts: dict[str, Verdict] = field(default_factory=dict)
     start: float = field(default_factory=time.monotonic)
+    checked: int = -1            # the last depth whose queries all came back
 
     def elapsed(self) -> float:
         return time.monotonic() - self.start
@@ -159,30 +104,63 @@ class _Run:
     def left(self) -> float | None:
         return None if self.budget is None else self.budget - self.elapsed()
 
-    def out_of_time(self) -> bool:
-        return self.budget is not None and self.elapsed() >= self.budget
+    def out_of_time(self, slack: float = 0.0) -> bool:
+        return self.budget is not None and self.elapsed() >= self.budget - slack
+
+    def ask(self, bad: z3.BoolRef, label: str) -> z3.CheckSatResult:
+        """unroll.check, except that an interrupted query raises Interrupted: its answer, and
+        the solver's later ones, are never used."""
+        res = self.unroll.check(bad, label, self.left())
+        if (res == z3.unknown and self.unroll.reason in INTERRUPT_REASONS
+                and not self.out_of_time(slack=0.05)):
+            raise Interrupted(f"z3: {self.unroll.reason}")
+        return res
 
     def why_unknown(self) -> str:
         """A solver `unknown` caused by our own time limit says so, not z3's 'canceled'."""
-        if self.out_of_time() or self.unroll.reason in ("canceled", "timeout"):
+        if self.out_of_time(slack=0.05) or self.unroll.reason in ("canceled", "timeout"):
             return f"time budget of {self.budget:.0f} s ran out" if self.budget else "solver timeout"
         return f"z3: {self.unroll.reason}"
 
-    def close(self, name: str, status: str, depth: int, reason: str = "",
+    def close(self, name: str, status: Status, depth: int, reason: str = "",
               trace: Counterexample | None = None) -> None:
         self.verdicts[name] = Verdict(name, status, depth, reason, trace, seconds=self.elapsed())
         self.open_.remove(name)
+
+    def close_open(self, status: Status, depth: int, reason: str = "") -> dict[str, Verdict]:
+        for name in list(self.open_):
+            self.close(name, status, depth, reason)
+        return self.verdicts
 
 
 def bmc(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, depth: int = 20,
         budget: float | None = None, progress: Callable[[Progress], None] | None = None,
         solver: str = "incremental-bv") -> dict[str, Verdict]:
+    """Check each property of the scenario on all paths of exactly 0..depth transitions
+    (bmc_system on ScenarioSystem(scn))."""
+    return bmc_system(ScenarioSystem(scn), properties, depth, budget, progress, solver)
+
+
+def bmc_system(system: SymbolicSystem, properties: tuple[str, ...], depth: int = 20,
+               budget: float | None = None, progress: Callable[[Progress], None] | None = None,
+               solver: str = "incremental-bv") -> dict[str, Verdict]:
     """Check each property on all paths of exactly 0..depth transitions.
 
     Stops a property at its first violation.  A solver `unknown`, or the time budget running
-    out, ends the remaining properties as unknown with the reason and the depth reached."""
-    enc = Encoding(scn)
-    run = _Run(scn, enc, Unrolling(enc, solver), budget, list(properties))
+    out, ends the remaining properties as unknown with the reason and the depth reached; an
+    interrupt ends them as unknown with the reason "interrupted"."""
+    if solver not in SOLVERS:
+        raise PromisecheckError(f"unknown solver {solver!r}: expected one of {', '.join(SOLVERS)}")
+    run = _Run(system, None, budget, list(properties))
+    try:
+        run.unroll = Unrolling(system, solver)
+        return _unroll(run, depth, progress)
+    except KeyboardInterrupt:
+        return run.close_open(UNKNOWN, max(0, run.checked), INTERRUPTED)
+
+
+def _unroll(run: _Run, depth: int, progress: Callable[[Progress], None] | None
+            ) -> dict[str, Verdict]:
     for k in range(depth + 1):
         if k > 0:
             run.unroll.extend()
@@ -192,47 +170,47 @@ def bmc(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, depth: int = 20
                     _check(run, name, "step", k - 1)
             for name in list(run.open_):
                 _check(run, name, "state", k)
+        run.checked = k
         if progress:
             progress(Progress(k, run.elapsed(), list(run.open_)))
         if not run.open_:
             break
         if run.out_of_time() and k < depth:
-            for name in list(run.open_):
-                run.close(name, UNKNOWN, k, f"time budget of {budget:.0f} s ran out")
-            return run.verdicts
-    for name in list(run.open_):
-        run.close(name, HOLDS_TO_DEPTH, depth)
-    return run.verdicts
+            return run.close_open(UNKNOWN, k, f"time budget of {run.budget:.0f} s ran out")
+    return run.close_open(HOLDS_TO_DEPTH, depth)
+
+
+def _bads(run: _Run, names: list[str], kind: str, i: int) -> list[z3.BoolRef]:
+    return [b for b in (run.system.bad(n, kind, i) for n in names) if b is not None]
 
 
 def _any_bad(run: _Run, k: int) -> bool:
     """One query for all open properties at depth k (state claims at k, step claims at the
     transition into k); only when it is not unsat is each property asked on its own."""
-    enc = run.enc
-    bads = [c.at(enc, k) for n in run.open_ for c in CLAIMS[n] if c.kind == "state"]
-    if k > 0:
-        bads += [c.at(enc, k - 1) for n in run.open_ for c in CLAIMS[n] if c.kind == "step"]
+    bads = _bads(run, run.open_, "state", k) + (_bads(run, run.open_, "step", k - 1) if k else [])
     if not bads:
         return False
-    return run.unroll.check(z3.Or(bads), "any_bad", run.left()) != z3.unsat
+    return run.ask(z3.Or(bads), "any_bad") != z3.unsat
 
 
 def _check(run: _Run, name: str, kind: str, at: int) -> None:
-    bads = [c.at(run.enc, at) for c in CLAIMS[name] if c.kind == kind]
-    if not bads:
+    bad = run.system.bad(name, kind, at)
+    if bad is None:
         return
-    res = run.unroll.check(z3.Or(bads), f"bad_{name}_{kind}", run.left())
+    res = run.ask(bad, f"bad_{name}_{kind}")
     if res == z3.unsat:
         return
     depth = at + (1 if kind == "step" else 0)
     if res == z3.unknown:
         run.close(name, UNKNOWN, max(0, depth - 1), run.why_unknown())
         return
-    length = at + 1 if kind == "step" else at
-    steps, states, err = _replay(run.scn, run.enc, run.unroll.model, length)
-    msg = None if err else _concrete_message(run.scn, name, states, steps, at, kind)
-    if err or msg is None:
-        why = err or "the executive does not confirm the violation on the replayed trace"
-        run.close(name, UNKNOWN, max(0, depth - 1), f"counterexample rejected: {why}")
+    found = run.system.counterexample(run.unroll.model, name, kind, at)
+    if isinstance(found, str):
+        run.close(name, UNKNOWN, max(0, depth - 1), f"counterexample rejected: {found}")
     else:
-        run.close(name, VIOLATED, depth, msg, Counterexample(name, steps, states, msg))
+        run.close(name, VIOLATED, depth, found.message, found)
+
+
+__all__ = ["bmc", "bmc_system", "Unrolling", "SOLVERS", "Interrupted", "INTERRUPT_REASONS",
+           "HOLDS_TO_DEPTH", "VIOLATED", "UNKNOWN", "PROVED", "Verdict", "Counterexample",
+           "Progress"]

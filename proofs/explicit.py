@@ -6,13 +6,18 @@ evaluates each property's concrete check (properties/claims.py) on every reached
 every labelled edge out of the states below the last level; depth k means exactly what it
 means for BMC (proofs/bmc.py): states 0..k, transitions 0..k-1.  It returns the same `Verdict`
 type and statuses as BMC: "violated" at the minimal depth, with a shortest-path counterexample
-that is replayed on the executive (proofs/trace.replay) before it is returned; "no
+that is replayed on the executive (proofs/replay.py) before it is returned; "no
 counterexample up to depth"; "unknown" with the reason (state limit or time budget: the
 search is never silently truncated); and "proved" only when the search ran out of new states
 before `depth` (the whole reachable state space was visited) *and* the z3 encoding
 independently confirms the certificate: init ⇒ I, I ∧ T ⇒ I′ and I ⇒ P, where I is the
 disjunction of the visited states.  When the encoding cannot confirm it (scenario not
 encodable, too many states), the verdict stays "no counterexample up to depth".
+
+The search runs on an `ExplicitSystem` (proofs/system.py): `explore_system` and
+`check_explicit_system` take any system, `explore` and `check_explicit` a Scenario (through
+`ScenarioSystem`).  An interrupt (Ctrl-C) ends the search like a limit does: the levels
+visited so far count, every property without a violation there is unknown ("interrupted").
 
 `bmc_reachable_counts` counts the same states on the encoding side (blocking-clause
 enumeration of the state vector after exactly k transitions), so the two engines can be
@@ -26,17 +31,27 @@ from typing import Callable, Iterator
 
 import networkx as nx
 import z3
-
-from promisecheck.encodings.formula_z3 import z3_any as _or
-from promisecheck.encodings.layout import Unsupported, decode_state, encode_state, model_values, state_equals
+from promisecheck.encodings.layout import (
+    Unsupported,
+    decode_state,
+    encode_state,
+    model_values,
+    state_equals,
+)
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model.errors import InputError, PromisecheckError
-from promisecheck.model.executive import initial_state, successors
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State, Step
-from promisecheck.properties.claims import CLAIMS, PROPERTIES, Claim
-from promisecheck.proofs.bmc import HOLDS_TO_DEPTH, PROVED, UNKNOWN, VIOLATED, Counterexample, Verdict
-from promisecheck.proofs.trace import replay
+from promisecheck.proofs.system import ExplicitSystem, ScenarioSystem, bad_or_false
+from promisecheck.proofs.verdict import (
+    HOLDS_TO_DEPTH,
+    INTERRUPTED,
+    PROVED,
+    UNKNOWN,
+    VIOLATED,
+    Verdict,
+)
+from promisecheck.properties.claims import PROPERTIES
 
 EXPLORED_TO_DEPTH = "explored to depth"
 """Exploration status: every state within `depth` steps was visited, and there may be more."""
@@ -44,6 +59,7 @@ EXHAUSTED = "exhausted"
 """Exploration status: a level came out empty, so every reachable state was visited."""
 STATE_LIMIT = "unknown: state limit"
 TIME_BUDGET = "unknown: time budget"
+STOPPED_BY_INTERRUPT = "unknown: interrupted"
 
 DEFAULT_MAX_STATES = 200_000
 CERTIFY_MAX_STATES = 2_000
@@ -72,8 +88,9 @@ class Exploration:
     `frontier[k]` the number first reached at exactly k, for k = 0..reached.  `status` is
     EXPLORED_TO_DEPTH, EXHAUSTED (then `reached` = the requested depth and `diameter` is the
     last level with new states), STATE_LIMIT or TIME_BUDGET (then `reached` is the last
-    level visited completely and `reason` says why)."""
-    scn: Scenario
+    level visited completely and `reason` says why).  `scn` is the Scenario when the system
+    is a ScenarioSystem, else None."""
+    scn: Scenario | None
     init: State
     graph: nx.DiGraph
     depth: int
@@ -84,6 +101,7 @@ class Exploration:
     diameter: int | None = None
     reason: str = ""
     seconds: float = 0.0
+    system: ExplicitSystem | None = None
 
     def level(self, k: int) -> list[State]:
         """The states first reached at depth k, in the order BFS found them."""
@@ -103,24 +121,44 @@ class Exploration:
 def explore(scn: Scenario, depth: int, *, max_states: int = DEFAULT_MAX_STATES,
             budget: float | None = None, progress: Callable[[BfsProgress], None] | None = None
             ) -> Exploration:
+    """`explore_system` on the scenario's executive."""
+    return explore_system(ScenarioSystem(scn), depth, max_states=max_states, budget=budget,
+                          progress=progress)
+
+
+def explore_system(system: ExplicitSystem, depth: int, *, max_states: int = DEFAULT_MAX_STATES,
+                   budget: float | None = None,
+                   progress: Callable[[BfsProgress], None] | None = None) -> Exploration:
     """Breadth-first search from the initial state, level by level, up to `depth` steps.
 
     A level is added to the graph only when it was built completely: if it would take the
-    graph past `max_states` states, or the time budget runs out, the search stops with the
-    levels before it and says so in `status`."""
+    graph past `max_states` states, the time budget runs out or the user interrupts, the
+    search stops with the levels before it and says so in `status`."""
     start = time.monotonic()
-    init = initial_state(scn)
-    graph = nx.DiGraph()
-    graph.add_node(init, depth=0)
-    exp = Exploration(scn, init, graph, depth, 0, EXPLORED_TO_DEPTH, [1], [1])
     if max_states < 1:
         raise InputError(f"max_states must be at least 1 (the initial state), got {max_states}",
                          source="explore")
+    init = system.initial()
+    graph = nx.DiGraph()
+    graph.add_node(init, depth=0)
+    exp = Exploration(getattr(system, "scn", None), init, graph, depth, 0, EXPLORED_TO_DEPTH,
+                      [1], [1], system=system)
+    try:
+        return _levels(exp, max_states, budget, progress, start)
+    except KeyboardInterrupt:
+        return _stopped(exp, STOPPED_BY_INTERRUPT,
+                        f"{INTERRUPTED} while building depth {exp.reached + 1}", start)
+
+
+def _levels(exp: Exploration, max_states: int, budget: float | None,
+            progress: Callable[[BfsProgress], None] | None, start: float) -> Exploration:
+    """Add levels 1..depth to the graph until a level is empty or a limit stops the search."""
+    graph, depth = exp.graph, exp.depth
     if progress:
         progress(BfsProgress(0, 1, time.monotonic() - start))
-    front = [init]
+    front = [exp.init]
     for k in range(1, depth + 1):
-        built = _next_level(scn, graph, front, max_states, budget, start)
+        built = _next_level(exp.system, graph, front, max_states, budget, start)
         if isinstance(built, _Stop):
             return _stopped(exp, built.status, f"{built.reason} while building depth {k}", start)
         new, edges = built
@@ -143,7 +181,7 @@ class _Stop:
     reason: str
 
 
-def _next_level(scn: Scenario, graph: nx.DiGraph, front: list[State], max_states: int,
+def _next_level(system: ExplicitSystem, graph: nx.DiGraph, front: list[State], max_states: int,
                 budget: float | None, start: float
                 ) -> tuple[list[State], dict[tuple[State, State], list[Step]]] | _Stop:
     """The successors of `front` not yet in the graph, and every edge out of `front`; or
@@ -153,7 +191,7 @@ def _next_level(scn: Scenario, graph: nx.DiGraph, front: list[State], max_states
     for u in front:
         if budget is not None and time.monotonic() - start > budget:
             return _Stop(TIME_BUDGET, f"time budget of {budget:g} s ran out")
-        for step, v in successors(scn, u):
+        for step, v in system.successors(u):
             edges.setdefault((u, v), []).append(step)
             if v not in graph and v not in new:
                 new[v] = None
@@ -204,8 +242,24 @@ def check_explicit(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, dept
                    certify_max_states: int = CERTIFY_MAX_STATES) -> list[Verdict]:
     """Check each property on every state and transition within `depth` steps (BMC's depth):
     one Verdict per property, in the order given."""
-    exp = explore(scn, depth, max_states=max_states, budget=budget, progress=progress)
-    return verdicts_of(exp, properties, certify_max_states)
+    return check_explicit_system(ScenarioSystem(scn), properties, depth, max_states=max_states,
+                                 budget=budget, progress=progress,
+                                 certify_max_states=certify_max_states)
+
+
+def check_explicit_system(system: ExplicitSystem, properties: tuple[str, ...], depth: int = 20,
+                          *, max_states: int = DEFAULT_MAX_STATES, budget: float | None = None,
+                          progress: Callable[[BfsProgress], None] | None = None,
+                          certify_max_states: int = CERTIFY_MAX_STATES) -> list[Verdict]:
+    """`check_explicit` on any explicit system; "proved" needs a system that is symbolic too
+    (proofs/system.py), otherwise a search that exhausts the states ends as "no counterexample
+    up to depth"."""
+    exp = explore_system(system, depth, max_states=max_states, budget=budget, progress=progress)
+    try:
+        return verdicts_of(exp, properties, certify_max_states)
+    except KeyboardInterrupt:
+        return [Verdict(name, UNKNOWN, exp.reached, INTERRUPTED, seconds=exp.seconds)
+                for name in properties]
 
 
 def verdicts_of(exp: Exploration, properties: tuple[str, ...] = PROPERTIES,
@@ -225,28 +279,25 @@ def first_violation(exp: Exploration, name: str) -> Violation | None:
     by_level: dict[int, list[State]] = {}
     for s, d in exp.graph.nodes(data="depth"):
         by_level.setdefault(d, []).append(s)
-    claims = CLAIMS[name]
     for k in range(exp.reached + 1):
         if k > 0:
             for u in by_level.get(k - 1, []):
-                hit = _step_hit(exp, claims, u, k)
+                hit = _step_hit(exp, name, u, k)
                 if hit:
                     return hit
         for s in by_level.get(k, []):
-            for c in claims:
-                msg = c.concrete(exp.scn, s) if c.kind == "state" else None
-                if msg:
-                    return Violation(k, msg, s)
+            msg = exp.system.violation(name, "state", [s], [], 0)
+            if msg:
+                return Violation(k, msg, s)
     return None
 
 
-def _step_hit(exp: Exploration, claims: list[Claim], u: State, k: int) -> Violation | None:
+def _step_hit(exp: Exploration, name: str, u: State, k: int) -> Violation | None:
     for v, data in exp.graph.adj[u].items():
         for step in data["steps"]:
-            for c in claims:
-                msg = c.concrete(exp.scn, u, step, v) if c.kind == "step" else None
-                if msg:
-                    return Violation(k, msg, u, step, v)
+            msg = exp.system.violation(name, "step", [u, v], [step], 0)
+            if msg:
+                return Violation(k, msg, u, step, v)
     return None
 
 
@@ -256,40 +307,19 @@ def _violated(exp: Exploration, name: str, hit: Violation) -> Verdict:
     steps = [exp.graph.edges[u, v]["steps"][0] for u, v in zip(path, path[1:])]
     if hit.step is not None:
         steps.append(hit.step)
-    run = replay(exp.scn, steps)
     want = path + ([hit.after] if hit.after is not None else [])
-    why = run.mismatch
-    if why is None and run.states != want:
-        why = "the replayed states differ from the explored path"
-    msg = None if why else _claim_message(exp.scn, name, run.states, run.steps, hit.step is not None)
-    if why is None and msg is None:
-        why = "the executive does not confirm the violation on the replayed trace"
-    if why is not None or len(steps) != hit.depth:
-        why = why or f"trace of {len(steps)} steps for a violation at depth {hit.depth}"
+    found = exp.system.confirm(name, "step" if hit.step is not None else "state", steps, want)
+    if isinstance(found, str) or len(steps) != hit.depth:
+        why = found if isinstance(found, str) else (
+            f"trace of {len(steps)} steps for a violation at depth {hit.depth}")
         return Verdict(name, UNKNOWN, max(0, hit.depth - 1), f"counterexample rejected: {why}",
                        seconds=exp.seconds)
-    return Verdict(name, VIOLATED, hit.depth, msg, Counterexample(name, run.steps, run.states, msg),
-                   seconds=exp.seconds)
-
-
-def _claim_message(scn: Scenario, name: str, states: list[State], steps: list[Step],
-                   on_step: bool) -> str | None:
-    """The property's concrete message at the end of a trace: on its last step, or its last state."""
-    for c in CLAIMS[name]:
-        if on_step and c.kind == "step":
-            msg = c.concrete(scn, states[-2], steps[-1], states[-1])
-        elif not on_step and c.kind == "state":
-            msg = c.concrete(scn, states[-1])
-        else:
-            msg = None
-        if msg:
-            return msg
-    return None
+    return Verdict(name, VIOLATED, hit.depth, found.message, found, seconds=exp.seconds)
 
 
 def _not_violated(exp: Exploration, name: str, failed: str | None) -> Verdict:
     """No violation within the explored levels; "proved" only with a certificate (failed is None)."""
-    if exp.status in (STATE_LIMIT, TIME_BUDGET):
+    if exp.status in (STATE_LIMIT, TIME_BUDGET, STOPPED_BY_INTERRUPT):
         return Verdict(name, UNKNOWN, exp.reached, exp.reason, seconds=exp.seconds)
     if exp.status == EXHAUSTED:
         if failed is None:
@@ -312,24 +342,25 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
     n = exp.graph.number_of_nodes()
     if n > max_states:
         return dict.fromkeys(names, f"{n} states are too many to certify (limit {max_states})")
+    system = exp.system
+    if not hasattr(system, "state_is"):
+        return dict.fromkeys(names, "the system has no symbolic side to certify it")
     try:
-        enc = Encoding(exp.scn)
+        inv0 = z3.Or([system.state_is(0, s) for s in exp.graph.nodes])
+        init, trans = system.init(), system.trans(0)
     except Unsupported as exc:
         return dict.fromkeys(names, f"the encoding does not cover this scenario ({exc})")
-    vals = [encode_state(enc.lay, s) for s in exp.graph.nodes]
-    inv0 = z3.Or([state_equals(enc.sv(0), x) for x in vals])
-    inv1 = z3.Or([state_equals(enc.sv(1), x) for x in vals])
+    inv1 = z3.Or([system.state_is(1, s) for s in exp.graph.nodes])
     states, steps = z3.Solver(), z3.Solver()
-    closed = _refuted("init ⇒ I", states, z3.And(enc.init(enc.sv(0)), z3.Not(inv0)))
+    closed = _refuted("init ⇒ I", states, z3.And(init, z3.Not(inv0)))
     states.add(inv0)
-    steps.add(inv0, enc.transition(0))
+    steps.add(inv0, trans)
     closed = closed or _refuted("I ∧ T ⇒ I′", steps, z3.Not(inv1))
     out: dict[str, str | None] = {}
     for name in names:
-        bad_state = [c.symbolic(enc, 0) for c in CLAIMS[name] if c.kind == "state"]
-        bad_step = [c.symbolic(enc, 0) for c in CLAIMS[name] if c.kind == "step"]
-        out[name] = (closed or _refuted("I ⇒ P (state claims)", states, _or(bad_state))
-                     or _refuted("I ∧ T ⇒ P (step claims)", steps, _or(bad_step)))
+        out[name] = (closed
+                     or _refuted("I ⇒ P (state claims)", states, bad_or_false(system, name, "state", 0))
+                     or _refuted("I ∧ T ⇒ P (step claims)", steps, bad_or_false(system, name, "step", 0)))
     return out
 
 
@@ -394,6 +425,6 @@ def bmc_reachable_counts(scn: Scenario, depth: int, *, max_states: int = 5_000) 
     return counts
 
 
-__all__ = ["explore", "check_explicit", "verdicts_of", "Violation", "first_violation", "certify_closed", "bmc_reachable_levels",
+__all__ = ["explore", "explore_system", "check_explicit", "check_explicit_system", "verdicts_of", "Violation", "first_violation", "certify_closed", "bmc_reachable_levels",
            "bmc_reachable_counts", "Exploration", "BfsProgress", "StateLimitExceeded",
-           "EXPLORED_TO_DEPTH", "EXHAUSTED", "STATE_LIMIT", "TIME_BUDGET"]
+           "EXPLORED_TO_DEPTH", "EXHAUSTED", "STATE_LIMIT", "TIME_BUDGET", "STOPPED_BY_INTERRUPT"]

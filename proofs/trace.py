@@ -8,14 +8,14 @@ the steps on the executive again and checks every recorded state.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-from promisecheck.model.errors import InputError, PromisecheckError
-from promisecheck.model.executive import apply_step, initial_state, promises
+from promisecheck.model.errors import InputError
+from promisecheck.model.executive import promises
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import Mode, Outcome, Phase, State, Step
+from promisecheck.proofs.replay import Compare, Replay, replay_steps
 
 
 def _atom(atom: tuple) -> str:
@@ -189,32 +189,27 @@ def step_from_itf(scn: Scenario, rec: dict, where: str) -> Step:
     return Step(name, agent, tuple(choice))
 
 
-@dataclass
-class Replay:
-    states: list[State]
-    steps: list[Step]
-    mismatch: str | None = None
-
-
 def replay(scn: Scenario, steps: Sequence[Step], expected: Sequence[dict] | None = None) -> Replay:
-    """Run the steps on the executive from the initial state; with `expected` ITF states,
-    compare each one.  A step that is not enabled is reported as a mismatch, not raised."""
-    s = initial_state(scn)
-    states, done = [s], []
-    for i, st in enumerate(steps):
-        try:
-            s = apply_step(scn, s, st)
-        except PromisecheckError as exc:
-            return Replay(states, done, f"step {i}: {exc}")
-        states.append(s)
-        done.append(st)
-        if expected is not None and i + 1 < len(expected):
-            want = {k: v for k, v in expected[i + 1].items() if k not in ("#meta", "action_taken")}
-            got = state_to_itf(scn, s)
-            if got != want:
-                diff = [k for k in want if want[k] != got.get(k)]
-                return Replay(states, done, f"step {i}: state differs in {', '.join(diff)}")
-    return Replay(states, done)
+    """Run the steps on the executive from the initial state (proofs/replay.py); with
+    `expected` ITF states, compare every one, state 0 included, and require one per state.  A
+    step that is not enabled is reported as a mismatch, not raised."""
+    return replay_steps(scn, steps, None if expected is None else expect_itf(scn, expected))
+
+
+def expect_itf(scn: Scenario, expected: Sequence[dict]) -> Compare:
+    """A compare hook: state i, written as ITF, must equal the i-th ITF state (its `#meta` and
+    `action_taken` aside), every key of it."""
+    def compare(i: int, s: State) -> str | None:
+        if i >= len(expected):
+            return f"the trace has no state {i}"
+        rec = expected[i]
+        want = {k: v for k, v in rec.items() if k not in ("#meta", "action_taken")}
+        got = state_to_itf(scn, s)
+        if got == want:
+            return None
+        diff = sorted(set(want) ^ set(got)) + [k for k in want if k in got and want[k] != got[k]]
+        return f"state differs from the trace in {', '.join(diff)}"
+    return compare
 
 
 def read_itf(path: str | Path) -> dict:

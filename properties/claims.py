@@ -368,19 +368,42 @@ PROPERTIES: tuple[str, ...] = tuple(CLAIMS)
 
 def check_run(scn: Scenario, states: list[State], steps: list[Step],
               names: tuple[str, ...] = PROPERTIES) -> dict[str, tuple[int, str] | None]:
-    """Evaluate the concrete checks on a path; per property the first (index, message)."""
+    """Evaluate the concrete checks on a path; per property the first (index, message): the
+    index of a state for a state claim, of a step for a step claim; at equal index, the claim
+    CLAIMS lists first."""
     out: dict[str, tuple[int, str] | None] = {n: None for n in names}
     for name in names:
-        for claim in CLAIMS[name]:
-            for i, s in enumerate(states):
-                if out[name] is not None and out[name][0] <= i:
-                    break
-                msg = (claim.concrete(scn, s) if claim.kind == "state"
-                       else (claim.concrete(scn, s, steps[i], states[i + 1]) if i < len(steps) else None))
-                if msg:
-                    out[name] = (i, msg) if out[name] is None or i < out[name][0] else out[name]
-                    break
+        hits = ((i, violation_at(scn, name, kind, states, steps, i))
+                for i in range(len(states)) for kind in claim_kinds(name))
+        out[name] = next(((i, msg) for i, msg in hits if msg), None)
     return out
 
 
 __all__ = ["CLAIMS", "PROPERTIES", "Claim", "check_run", "wait_for_graph", "legal_pairs", "LEGAL"]
+
+
+def violation_at(scn: Scenario, name: str, kind: str, states: list[State], steps: list[Step],
+                 i: int) -> str | None:
+    """The first concrete message of property `name`'s `kind` claims at position i of a path:
+    on state i ("state"), or on step i from state i to state i + 1 ("step"); None when none
+    fires or the path has no such position.  Every engine, replay and finding asks this."""
+    for claim in CLAIMS[name]:
+        if claim.kind != kind:
+            continue
+        if kind == "state" and 0 <= i < len(states):
+            msg = claim.concrete(scn, states[i])
+        elif kind == "step" and 0 <= i < len(steps) and i + 1 < len(states):
+            msg = claim.concrete(scn, states[i], steps[i], states[i + 1])
+        else:
+            msg = None
+        if msg:
+            return msg
+    return None
+
+
+def claim_kinds(name: str) -> tuple[str, ...]:
+    """The kinds of property `name`'s claims ("state", "step"), in the order CLAIMS lists them."""
+    return tuple(dict.fromkeys(c.kind for c in CLAIMS[name]))
+
+
+__all__ += ["violation_at", "claim_kinds"]

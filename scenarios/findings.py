@@ -17,7 +17,7 @@ from promisecheck.model.scenario import Scenario, compile_scenario
 from promisecheck.model.simulate import simulate
 from promisecheck.model.state import State, Step
 from promisecheck.scenarios.xenonite import xenonite_spec
-from promisecheck.properties.claims import CLAIMS
+from promisecheck.properties.claims import claim_kinds, violation_at
 
 
 @dataclass(frozen=True)
@@ -47,12 +47,12 @@ class Finding:
         """The run's prefix up to and including the violating step, or None if it is gone."""
         scn = scn or self.scenario()
         run = simulate(scn, self.seed, scheduler=self.scheduler, time_bound=1500)
-        for i, st in enumerate(run.steps):
-            for claim in CLAIMS[self.property]:
-                msg = (claim.concrete(scn, run.states[i + 1]) if claim.kind == "state"
-                       else claim.concrete(scn, run.states[i], st, run.states[i + 1]))
+        for i in range(len(run.steps)):
+            for kind in claim_kinds(self.property):
+                at = i + 1 if kind == "state" else i
+                msg = violation_at(scn, self.property, kind, run.states, run.steps, at)
                 if msg and all(m in msg for m in self.match):
-                    return FoundTrace(self, run.states[:i + 2], run.steps[:i + 1], claim.kind, msg)
+                    return FoundTrace(self, run.states[:i + 2], run.steps[:i + 1], kind, msg)
         return None
 
 

@@ -6,8 +6,9 @@ import pytest
 
 from promisecheck.scenarios.catalogue import CATALOGUE, Entry
 from promisecheck.properties.claims import PROPERTIES, check_run
-from promisecheck.proofs.bmc import HOLDS_TO_DEPTH, VIOLATED, bmc
+from promisecheck.proofs.bmc import bmc
 from promisecheck.proofs.trace import replay
+from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, VIOLATED
 
 
 def _params():

@@ -29,8 +29,9 @@ from promisecheck.model.simulate import Run, simulate
 from promisecheck.model.state import State, Step
 from promisecheck.testing.strategies import Reached, describe_spec, reachable_states, scenarios
 from promisecheck.properties.claims import CLAIMS, PROPERTIES, check_run
-from promisecheck.proofs.bmc import HOLDS_TO_DEPTH, VIOLATED, bmc
+from promisecheck.proofs.bmc import bmc
 from promisecheck.proofs.trace import replay
+from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, VIOLATED
 
 SMALL = dict(max_goal_classes=3)
 """Default-profile scenario sizes: up to 3 agents, 4 resources, 3 goal classes."""

@@ -1,0 +1,161 @@
+"""The transition systems the engines check, and the one adapter from a Scenario.
+
+BMC (proofs/bmc.py) needs a `SymbolicSystem`: z3 terms for the initial states, the
+transition from state i to i + 1, and per property the bad-state term at state i and the
+bad-step term on transition i; plus a hook that turns a model into a counterexample the
+reference semantics confirms, or says why it does not.  BFS (proofs/explicit.py) needs an
+`ExplicitSystem`: the initial state, the labelled successors of a state, the concrete
+violation check, and the same confirmation hook for the path it found.  A system that offers
+both, and `state_is`, lets BFS certify "proved" on the symbolic side.
+
+`ScenarioSystem` builds all of it from a Scenario: the z3 Encoding, the claims
+(properties/claims.py), the executive and the one replay (proofs/replay.py).  The engines
+know nothing else, so each is also tested on tiny hand-written systems (tests/test_engines.py).
+"""
+from __future__ import annotations
+
+from typing import Any, Hashable, Protocol, Sequence
+
+import z3
+from promisecheck.encodings.formula_z3 import z3_any
+from promisecheck.encodings.layout import (
+    decode_state,
+    encode_state,
+    model_values,
+    state_equals,
+)
+from promisecheck.encodings.transition import Encoding
+from promisecheck.model.errors import PromisecheckError
+from promisecheck.model.executive import initial_state, successors
+from promisecheck.model.scenario import Scenario
+from promisecheck.proofs.replay import expect_states, replay_steps
+from promisecheck.proofs.verdict import Counterexample
+from promisecheck.properties.claims import CLAIMS, violation_at
+
+KINDS = ("state", "step")
+"""A claim is on a state ("state": bad-state term at state i) or on a transition ("step":
+bad-step term on transition i, from state i to state i + 1)."""
+
+
+class SymbolicSystem(Protocol):
+    """What BMC unrolls: init(0) ∧ trans(0) ∧ … ∧ trans(k-1), and asks bad(…) of it."""
+
+    def state_vars(self, i: int) -> Any:
+        """The variables of state i (whatever `state_is` and the decoder read)."""
+
+    def init(self) -> z3.BoolRef:
+        """The initial-state predicate over `state_vars(0)`."""
+
+    def trans(self, i: int) -> z3.BoolRef:
+        """One transition from state i to state i + 1."""
+
+    def bad(self, name: str, kind: str, i: int) -> z3.BoolRef | None:
+        """Property `name` violated at state i ("state") or on transition i ("step"); None
+        when the property has no claim of that kind."""
+
+    def counterexample(self, model: z3.ModelRef, name: str, kind: str, i: int
+                       ) -> Counterexample | str:
+        """The model's path of i ("state") or i + 1 ("step") transitions as a counterexample
+        the reference semantics confirms, or why it is rejected."""
+
+
+class ExplicitSystem(Protocol):
+    """What BFS explores: states are hashable, steps are labels."""
+
+    def initial(self) -> Hashable:
+        """The one initial state."""
+
+    def successors(self, s: Any) -> list[tuple[Any, Any]]:
+        """Every (step, next state) enabled in `s`."""
+
+    def violation(self, name: str, kind: str, states: Sequence[Any], steps: Sequence[Any],
+                  i: int) -> str | None:
+        """The concrete message of `name`'s `kind` claim at position i of the path, or None."""
+
+    def confirm(self, name: str, kind: str, steps: Sequence[Any], states: Sequence[Any]
+                ) -> Counterexample | str:
+        """Replay `steps` independently; a counterexample ending in the violation, or why not."""
+
+
+def bad_or_false(system: SymbolicSystem, name: str, kind: str, i: int) -> z3.BoolRef:
+    """`system.bad(name, kind, i)`, or False when the property has no claim of that kind."""
+    bad = system.bad(name, kind, i)
+    return z3.BoolVal(False) if bad is None else bad
+
+
+class ScenarioSystem:
+    """A Scenario as both kinds of system: the executive for BFS and replay, the z3 encoding
+    (built on first use, so BFS runs on scenarios the encoding does not cover) for BMC."""
+
+    def __init__(self, scn: Scenario) -> None:
+        self.scn = scn
+        self._enc: Encoding | None = None
+
+    @property
+    def enc(self) -> Encoding:
+        if self._enc is None:
+            self._enc = Encoding(self.scn)
+        return self._enc
+
+    # ---------------------------------------------------------------- symbolic
+    def state_vars(self, i: int) -> Any:
+        return self.enc.sv(i)
+
+    def init(self) -> z3.BoolRef:
+        return self.enc.init(self.enc.sv(0))
+
+    def trans(self, i: int) -> z3.BoolRef:
+        return self.enc.transition(i)
+
+    def bad(self, name: str, kind: str, i: int) -> z3.BoolRef | None:
+        terms = [c.at(self.enc, i) for c in CLAIMS[name] if c.kind == kind]
+        return z3_any(terms) if terms else None
+
+    def state_is(self, i: int, s: Any) -> z3.BoolRef:
+        """State i of the encoding is the executive state `s`."""
+        return state_equals(self.enc.sv(i), encode_state(self.enc.lay, s))
+
+    def counterexample(self, model: z3.ModelRef, name: str, kind: str, i: int
+                       ) -> Counterexample | str:
+        """Decode the model's steps and states, then confirm them on the executive."""
+        length = i + 1 if kind == "step" else i
+        enc = self.enc
+        try:
+            steps = [enc.decode_step(model, t) for t in range(length)]
+            states = [decode_state(enc.lay, model_values(enc.sv(t), model)) for t in range(length + 1)]
+        except (PromisecheckError, ValueError, KeyError, IndexError) as exc:
+            return f"the model does not decode to executive steps and states: {exc}"
+        return self._confirm(name, kind, steps, states, "the state the encoding decodes")
+
+    # ---------------------------------------------------------------- explicit
+    def initial(self) -> Any:
+        return initial_state(self.scn)
+
+    def successors(self, s: Any) -> list[tuple[Any, Any]]:
+        return successors(self.scn, s)
+
+    def violation(self, name: str, kind: str, states: Sequence[Any], steps: Sequence[Any],
+                  i: int) -> str | None:
+        return violation_at(self.scn, name, kind, list(states), list(steps), i)
+
+    def confirm(self, name: str, kind: str, steps: Sequence[Any], states: Sequence[Any]
+                ) -> Counterexample | str:
+        return self._confirm(name, kind, steps, states, "the explored path")
+
+    def _confirm(self, name: str, kind: str, steps: Sequence[Any], states: Sequence[Any],
+                 what: str) -> Counterexample | str:
+        """The one replay compares every state with `states`; then the claim must fire on
+        the last state ("state") or the last step ("step") of the replayed trace."""
+        run = replay_steps(self.scn, steps, expect_states(states, what))
+        if run.mismatch:
+            return run.mismatch
+        if len(run.states) != len(states):
+            return f"{len(run.steps)} steps replayed for a path of {len(states)} states"
+        at = len(run.steps) - 1 if kind == "step" else len(run.states) - 1
+        msg = violation_at(self.scn, name, kind, run.states, run.steps, at)
+        if msg is None:
+            return "the executive does not confirm the violation on the replayed trace"
+        return Counterexample(name, run.steps, run.states, msg)
+
+
+__all__ = ["SymbolicSystem", "ExplicitSystem", "ScenarioSystem", "KINDS", "bad_or_false"]

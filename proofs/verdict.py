@@ -1,0 +1,70 @@
+"""The typed results every engine returns: a status, a Verdict per property, a Counterexample.
+
+A check ends as one of four statuses: proved, no counterexample up to
+depth k, violated (with a trace replayed on the executive), or unknown (with the reason).
+`Status` is a `StrEnum` whose values are the words printed in reports, so a status compares
+equal to its text.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any
+
+
+class Status(StrEnum):
+    PROVED = "proved"
+    HOLDS_TO_DEPTH = "no counterexample up to depth"
+    VIOLATED = "violated"
+    UNKNOWN = "unknown"
+
+
+HOLDS_TO_DEPTH = Status.HOLDS_TO_DEPTH
+VIOLATED = Status.VIOLATED
+UNKNOWN = Status.UNKNOWN
+PROVED = Status.PROVED
+
+INTERRUPTED = "interrupted"
+"""The reason of every verdict left open when the user interrupts a run (Ctrl-C)."""
+
+
+@dataclass
+class Counterexample:
+    """A violation of `property`: states 0..n and the n steps between them, as the executive
+    replayed them, and the claim's concrete message on the last state or step."""
+    property: str
+    steps: list[Any]
+    states: list[Any]
+    message: str
+
+
+@dataclass
+class Verdict:
+    """One property's result.  `depth` is the depth fully checked (or where it was violated)."""
+    property: str
+    status: Status
+    depth: int
+    reason: str = ""
+    trace: Counterexample | None = None
+    seconds: float = 0.0
+
+    def describe(self) -> str:
+        if self.status == HOLDS_TO_DEPTH:
+            return f"{HOLDS_TO_DEPTH} {self.depth}"
+        if self.status == VIOLATED:
+            return f"violated at depth {self.depth}: {self.reason}"
+        if self.status == UNKNOWN:
+            return f"unknown after depth {self.depth}: {self.reason}"
+        return f"proved ({self.reason})"
+
+
+@dataclass
+class Progress:
+    """BMC's progress report after each depth: seconds since start and the properties open."""
+    depth: int
+    seconds: float
+    open: list[str] = field(default_factory=list)
+
+
+__all__ = ["Status", "Verdict", "Counterexample", "Progress", "HOLDS_TO_DEPTH", "VIOLATED",
+           "UNKNOWN", "PROVED", "INTERRUPTED"]
