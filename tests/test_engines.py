@@ -80,7 +80,7 @@ class Tiny:
 
     def violation(self, name: str, kind: str, states: Sequence[int], steps: Sequence[tuple],
                   i: int) -> str | None:
-        if (name, kind) == ("deadlock_freedom", "state") and not self.successors(states[i]):
+        if (name, kind) == ("deadlock_freedom", "state") and all(u != states[i] for u, _ in self.edges):
             return f"deadlock in {states[i]}"
         if (name, kind) == ("no_bad_edge", "step") and i < len(steps) and steps[i] in self.bad_edges:
             return f"bad edge {steps[i]}"
@@ -214,8 +214,9 @@ def _factoring() -> z3.BoolRef:
 
 
 def test_sigint_inside_z3_ends_bmc_and_its_answer_is_not_used() -> None:
-    """z3 takes the SIGINT and answers `unknown`; that ends the run as interrupted."""
-    system = Tiny(0, ((0, 1), (1, 0)), hard=_factoring())
+    """z3 takes the SIGINT and answers `unknown`; that ends the run as interrupted.  The
+    deadlock at depth 1 is guarded by a hard query, so the interrupt lands in depth 1."""
+    system = Tiny(0, ((0, 1),), hard=_factoring())
     timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     try:
