@@ -1,7 +1,11 @@
 """The `promisecheck` command line: simulate, check, replay, formula, pddl.
 
 Exit codes of `check`: 0 every property holds up to the depth, 1 a property is violated,
-2 unknown, 3 bad input.  Errors are one line naming the file, the line and what was expected.
+2 unknown (also when interrupted: the verdicts reached so far are printed), 3 bad input.
+Exit codes of `replay`: 0 the trace replays from the scenario's initial state, every state
+matches and its recorded violation (if any) is re-derived by the claims; 4 trace rejected
+(it does not replay, a state differs, or the violation is not re-derived); 3 bad input (the
+file is unreadable or malformed).  Errors are one line naming the file, the line and what was expected.
 """
 from __future__ import annotations
 
@@ -201,34 +205,81 @@ def _scenario_args(args: argparse.Namespace) -> dict:
 
 
 # ------------------------------------------------------------------------------------ replay
+EXIT_REJECTED = 4
+"""`replay`: the trace file is well-formed but its story does not hold (see cmd_replay)."""
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
-    from promisecheck.proofs.trace import format_trace, read_itf, replay, step_from_itf
-    doc = read_itf(args.file)
-    sa = doc["#meta"].get("scenario_args") or {}
-    if sa.get("finding"):
-        from promisecheck.scenarios.findings import finding
-        scn = finding(sa["finding"]).scenario()
-    else:
-        scn = _scenario(_replay_namespace(sa))
+    """Rebuild the scenario the trace names, replay every step from its initial state,
+    compare every state (0 included) with the file, and re-derive the violation with the
+    claims.  0: all of it holds; 4: the trace is rejected (why on stderr); 3: malformed."""
+    from promisecheck.proofs.trace import (
+        format_trace,
+        read_itf,
+        rederive_violation,
+        replay,
+        step_from_itf,
+    )
+    src = args.file
+    doc = read_itf(src)
+    scn = _replay_scenario(doc["#meta"].get("scenario_args") or {}, src)
     states = doc["states"]
-    steps = [step_from_itf(scn, st["action_taken"], f"{args.file}: state {i}")
+    if not states:
+        print(f"promisecheck: trace rejected: {src}: it has no states; state 0 must be the "
+              "scenario's initial state", file=sys.stderr)
+        return EXIT_REJECTED
+    steps = [step_from_itf(scn, st["action_taken"], f"states[{i}].action_taken", source=src)
              for i, st in enumerate(states[1:], start=1)]
     rep = replay(scn, steps, states)
-    print(format_trace(scn, rep.states, rep.steps, doc["#meta"].get("violation")))
-    if rep.mismatch:
-        print(f"REPLAY FAILED: {rep.mismatch}", file=sys.stderr)
-        return EXIT_UNKNOWN
-    print("replayed: every state matches the trace")
+    derived, why = (None, rep.mismatch) if rep.mismatch else rederive_violation(
+        scn, doc["#meta"].get("violation"), rep.states, rep.steps)
+    print(format_trace(scn, rep.states, rep.steps, derived))
+    if why:
+        print(f"promisecheck: trace rejected: {src}: {why}", file=sys.stderr)
+        return EXIT_REJECTED
+    print("replayed: every state matches the trace"
+          + ("; the violation is re-derived on the replayed states" if derived else ""))
     return EXIT_OK
 
 
+def _replay_scenario(sa: dict, src: str) -> Scenario:
+    """The scenario a trace's `scenario_args` name (a finding's own, or as `check` builds it);
+    an error in them names the trace file."""
+    try:
+        if sa.get("finding") is not None:
+            from promisecheck.scenarios.findings import finding
+            if not isinstance(sa["finding"], str):
+                raise InputError(f"must be a finding's name, got {sa['finding']!r}")
+            return finding(sa["finding"]).scenario()
+        return _scenario(_replay_namespace(sa))
+    except InputError as exc:
+        raise InputError(f"#meta.scenario_args: {exc.bare_message}", source=src) from None
+
+
+_REPLAY_ARGS: dict[str, tuple[type, ...]] = {
+    "scenario": (str,), "configuration": (str,), "robots": (int,), "containers": (int,),
+    "semantics": (str,), "pending_timeout": (int,), "no_timeouts": (bool,)}
+
+
 def _replay_namespace(sa: dict) -> argparse.Namespace:
-    """The scenario arguments an ITF trace recorded, as `check` would have parsed them."""
-    return argparse.Namespace(scenario=sa.get("scenario") or "xenonite",
-                              configuration=sa.get("configuration") or "apr2022",
-                              robots=sa.get("robots") or 3, containers=sa.get("containers") or 5,
+    """The scenario arguments an ITF trace recorded, checked as `check`'s parser would check
+    them, as `check` would have parsed them (xenonite's sizes only for xenonite)."""
+    for key, types in _REPLAY_ARGS.items():
+        v = sa.get(key)
+        if v is not None and (not isinstance(v, types) or (bool not in types and isinstance(v, bool))):
+            raise InputError(f"{key} must be a {types[0].__name__}, got {v!r}")
+    for key, choices in (("configuration", ("apr2022", "dec2021")), ("semantics", ("cx", "paper"))):
+        if sa.get(key) is not None and sa[key] not in choices:
+            raise InputError(f"{key} must be one of {', '.join(choices)}, got {sa[key]!r}")
+    def given(key: str, default: object) -> object:
+        return default if sa.get(key) is None else sa[key]
+    xen = given("scenario", "xenonite") == "xenonite"
+    return argparse.Namespace(scenario=given("scenario", "xenonite"),
+                              configuration=given("configuration", "apr2022") if xen else None,
+                              robots=given("robots", 3) if xen else None,
+                              containers=given("containers", 5) if xen else None,
                               semantics=sa.get("semantics"), pending_timeout=sa.get("pending_timeout"),
-                              no_timeouts=sa.get("no_timeouts"))
+                              no_timeouts=bool(sa.get("no_timeouts")))
 
 
 # ------------------------------------------------------------------------------------ formula, pddl

@@ -16,6 +16,7 @@ from promisecheck.model.executive import promises
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import Mode, Outcome, Phase, State, Step
 from promisecheck.proofs.replay import Compare, Replay, replay_steps
+from promisecheck.properties.claims import CLAIMS, check_run, claim_kinds, violation_at
 
 
 def _atom(atom: tuple) -> str:
@@ -174,19 +175,43 @@ def write_itf(path: str | Path, doc: dict) -> Path:
     return out
 
 
-def step_from_itf(scn: Scenario, rec: dict, where: str) -> Step:
-    try:
-        name = rec["name"]
-        agent = None if rec.get("agent") is None else scn.agents.index(rec["agent"])
-        choice = []
-        for k, v in rec.get("choice", {}).items():
-            if k == "goal":
-                slots = scn.agent_slots[agent] if agent is not None else range(len(scn.slots))
-                v = next(i for i in slots if scn.slots[i].name == v)
-            choice.append((k, v))
-    except (KeyError, ValueError, StopIteration, TypeError) as exc:
-        raise InputError(f"{where}: cannot read the step {rec!r} ({exc!s})") from None
-    return Step(name, agent, tuple(choice))
+CHOICE_TYPES: dict[str, type] = {"goal": str, "resource": str, "duration": int, "to": int}
+"""The keys a step's `choice` may have in ITF, and the JSON type of each value."""
+
+
+def step_from_itf(scn: Scenario, rec: Any, where: str, source: str = "<trace>") -> Step:
+    """The Step an ITF `action_taken` names; InputError (naming `source` and `where`) when it
+    is not an object with a string `name`, a known agent and a well-typed `choice`."""
+    def bad(why: str) -> InputError:
+        return InputError(f"{where}: {why}", source=source)
+    if not isinstance(rec, dict) or not isinstance(rec.get("name"), str):
+        raise bad(f"expected a step object with a string 'name', got {_short(rec)}")
+    who = rec.get("agent")
+    if who is not None and who not in scn.agents:
+        raise bad(f"unknown agent {_short(who)}; expected one of {', '.join(scn.agents)}")
+    agent = None if who is None else scn.agents.index(who)
+    choice = rec.get("choice", {})
+    if not isinstance(choice, dict):
+        raise bad(f"'choice' must be an object, got {_short(choice)}")
+    out = []
+    for k, v in choice.items():
+        want = CHOICE_TYPES.get(k)
+        if want is None:
+            raise bad(f"unknown choice {k!r}; expected one of {', '.join(CHOICE_TYPES)}")
+        if not isinstance(v, want) or isinstance(v, bool):
+            raise bad(f"choice {k!r} must be a {want.__name__}, got {_short(v)}")
+        if k == "goal":
+            slots = scn.agent_slots[agent] if agent is not None else range(len(scn.slots))
+            v = next((i for i in slots if scn.slots[i].name == v), None)
+            if v is None:
+                raise bad(f"no goal {choice[k]!r} for agent {who}")
+        out.append((k, v))
+    return Step(rec["name"], agent, tuple(out))
+
+
+def _short(x: Any) -> str:
+    text = json.dumps(x) if not isinstance(x, str) else repr(x)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def replay(scn: Scenario, steps: Sequence[Step], expected: Sequence[dict] | None = None) -> Replay:
@@ -213,15 +238,101 @@ def expect_itf(scn: Scenario, expected: Sequence[dict]) -> Compare:
 
 
 def read_itf(path: str | Path) -> dict:
+    """Read a promisecheck ITF trace and check its shape (not its states: replay does that).
+    Every problem is an InputError naming the file and, where it knows, what was expected."""
     p = Path(path)
+    doc = _load_json(p)
+    src = str(p)
+    if not isinstance(doc, dict) or "states" not in doc or "#meta" not in doc:
+        raise InputError("not an ITF trace (expected an object with '#meta' and 'states')",
+                         source=src, line=1)
+    meta = doc["#meta"]
+    if not isinstance(meta, dict):
+        raise InputError(f"'#meta' must be an object, got {_short(meta)}", source=src)
+    if meta.get("source") != "promisecheck":
+        raise InputError(f"not a promisecheck trace (#meta.source is {_short(meta.get('source'))}); "
+                         "replay reads the traces `check` and `finding` write", source=src)
+    for key, want in (("scenario_args", dict), ("violation", str)):
+        if meta.get(key) is not None and not isinstance(meta[key], want):
+            raise InputError(f"#meta.{key} must be {'an object' if want is dict else 'a string'}, "
+                             f"got {_short(meta[key])}", source=src)
+    _check_states(doc["states"], src)
+    return doc
+
+
+def _load_json(p: Path) -> Any:
     try:
-        doc = json.loads(p.read_text())
+        raw = p.read_bytes()
     except FileNotFoundError:
         raise InputError("no such file", source=str(p)) from None
+    except IsADirectoryError:
+        raise InputError("is a directory, expected an ITF trace file", source=str(p)) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror}", source=str(p)) from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text (byte {exc.start})", source=str(p)) from None
+    try:
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"not JSON: {exc.msg}", source=str(p), line=exc.lineno,
                          column=exc.colno) from None
-    if not isinstance(doc, dict) or "states" not in doc or "#meta" not in doc:
-        raise InputError("not an ITF trace (expected an object with '#meta' and 'states')",
-                         source=str(p), line=1)
-    return doc
+    except RecursionError:
+        raise InputError("not JSON this reader can take: nested too deeply", source=str(p)) from None
+
+
+def _check_states(states: Any, src: str) -> None:
+    """`states`: a list of objects, each with an `action_taken` object; the first one's is
+    `init`.  (An empty list is well-formed, and rejected by replay: it has no state 0.)"""
+    if not isinstance(states, list):
+        raise InputError(f"'states' must be a list of states, got {_short(states)}", source=src)
+    for i, rec in enumerate(states):
+        if not isinstance(rec, dict):
+            raise InputError(f"states[{i}] must be an object, got {_short(rec)}", source=src)
+        act = rec.get("action_taken")
+        if not isinstance(act, dict):
+            raise InputError(f"states[{i}].action_taken must be an object (the step that led to "
+                             f"this state), got {_short(act)}", source=src)
+    if states and states[0]["action_taken"].get("name") != "init":
+        raise InputError("states[0].action_taken must be {\"name\": \"init\"}", source=src)
+
+
+def rederive_violation(scn: Scenario, recorded: str | None, states: list[State],
+                       steps: list[Step]) -> tuple[str | None, str | None]:
+    """(the violation the claims find on the replayed trace, why the trace is rejected).
+
+    A recorded violation "property: message" must be what `violation_at` finds for that
+    property on the last state or the last step; a trace that records none must violate
+    nothing anywhere (properties/claims.py:check_run)."""
+    if recorded is None:
+        hits = {n: h for n, h in check_run(scn, states, steps).items() if h is not None}
+        if not hits:
+            return None, None
+        name, (i, msg) = next(iter(hits.items()))
+        return f"{name}: {msg}", (f"the trace records no violation, but the replayed trace "
+                                  f"violates {name} at position {i}: {msg}")
+    name, _, _ = recorded.partition(": ")
+    found = {n: _violation_at_end(scn, n, states, steps) for n in CLAIMS}
+    other = next((f"{n}: {m}" for n, m in found.items() if m), None)
+    also = f" (the replayed trace ends in {other})" if other else ""
+    if name not in CLAIMS:
+        return other, f"the recorded violation names no property: {_short(recorded)}{also}"
+    if found[name] is None:
+        return other, (f"the trace records a violation of {name}, but the replayed states show "
+                       f"none at its end{also}")
+    derived = f"{name}: {found[name]}"
+    if recorded != derived:
+        return derived, f"the recorded violation differs from the re-derived one: {derived}"
+    return recorded, None
+
+
+def _violation_at_end(scn: Scenario, name: str, states: list[State], steps: list[Step]
+                      ) -> str | None:
+    """Property `name`'s message on the last step or the last state of a trace, or None."""
+    for kind in claim_kinds(name):
+        at = len(steps) - 1 if kind == "step" else len(states) - 1
+        msg = violation_at(scn, name, kind, states, steps, at)
+        if msg:
+            return msg
+    return None
