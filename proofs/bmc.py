@@ -21,6 +21,7 @@ from promisecheck.model.scenario import Scenario
 from promisecheck.proofs.system import ScenarioSystem, SymbolicSystem
 from promisecheck.proofs.verdict import (
     HOLDS_TO_DEPTH,
+    INTERRUPT_REASONS,
     INTERRUPTED,
     PROVED,
     UNKNOWN,
@@ -33,9 +34,6 @@ from promisecheck.proofs.verdict import (
 from promisecheck.properties.claims import PROPERTIES
 
 SOLVERS = ("incremental-bv", "incremental-smt", "fresh-bv")
-INTERRUPT_REASONS = ("interrupted from keyboard", "interrupted", "canceled")
-"""z3's reason_unknown() after a query was cancelled: by Ctrl-C, unless our own time budget
-ran out (then the reason is ours, "timeout", or "canceled" at the deadline)."""
 
 
 class Interrupted(KeyboardInterrupt):

@@ -45,6 +45,7 @@ from promisecheck.model.state import State, Step
 from promisecheck.proofs.system import ExplicitSystem, ScenarioSystem, bad_or_false
 from promisecheck.proofs.verdict import (
     HOLDS_TO_DEPTH,
+    INTERRUPT_REASONS,
     INTERRUPTED,
     PROVED,
     UNKNOWN,
@@ -268,7 +269,12 @@ def verdicts_of(exp: Exploration, properties: tuple[str, ...] = PROPERTIES,
     (exhausted and certified), no counterexample up to its depth, or unknown (it stopped early)."""
     hits = {name: first_violation(exp, name) for name in properties}
     held = tuple(name for name, hit in hits.items() if hit is None)
-    certified = certify_closed(exp, held, certify_max_states) if exp.status == EXHAUSTED and held else {}
+    try:
+        certified = (certify_closed(exp, held, certify_max_states)
+                     if exp.status == EXHAUSTED and held else {})
+    except KeyboardInterrupt:
+        exp.status, exp.reason = STOPPED_BY_INTERRUPT, f"{INTERRUPTED} while certifying"
+        certified = {}
     return [_violated(exp, name, hits[name]) if hits[name] is not None
             else _not_violated(exp, name, certified.get(name, "")) for name in properties]
 
@@ -371,6 +377,8 @@ def _refuted(label: str, solver: z3.Solver, query: z3.BoolRef) -> str | None:
         res = solver.check()
         if res == z3.unsat:
             return None
+        if res == z3.unknown and solver.reason_unknown() in INTERRUPT_REASONS:
+            raise KeyboardInterrupt      # z3 took the Ctrl-C: its answer is not used
         why = f": {solver.reason_unknown()}" if res == z3.unknown else ""
     return f"{label} is not confirmed by z3 ({res}{why})"
 

@@ -26,6 +26,9 @@ PROVED = Status.PROVED
 
 INTERRUPTED = "interrupted"
 """The reason of every verdict left open when the user interrupts a run (Ctrl-C)."""
+INTERRUPT_REASONS = ("interrupted from keyboard", "interrupted", "canceled")
+"""z3's reason_unknown() after a query was cancelled: by Ctrl-C, unless the caller's own time
+limit ran out (then the reason is "timeout", or "canceled" at the deadline)."""
 
 
 @dataclass
@@ -67,4 +70,4 @@ class Progress:
 
 
 __all__ = ["Status", "Verdict", "Counterexample", "Progress", "HOLDS_TO_DEPTH", "VIOLATED",
-           "UNKNOWN", "PROVED", "INTERRUPTED"]
+           "UNKNOWN", "PROVED", "INTERRUPTED", "INTERRUPT_REASONS"]

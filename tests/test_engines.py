@@ -249,3 +249,17 @@ def test_keyboard_interrupt_ends_bfs_as_interrupted_and_keeps_what_it_found() ->
     assert got["no_bad_edge"].status == VIOLATED and got["no_bad_edge"].depth == 1, got
     v = got["deadlock_freedom"]
     assert v.status == UNKNOWN and INTERRUPTED in v.reason and v.depth == 2, v.describe()
+
+
+class CertifyInterrupted(Tiny):
+    """Raises KeyboardInterrupt while BFS builds the certificate of "proved"."""
+
+    def state_is(self, i: int, s: int) -> z3.BoolRef:
+        raise KeyboardInterrupt
+
+
+def test_keyboard_interrupt_while_certifying_is_unknown_not_proved() -> None:
+    got = _bfs(CertifyInterrupted(0, SAFE_CYCLE.edges, bad_edges=((5, 6),)), 6)
+    for name in PROPS:
+        v = got[name]
+        assert v.status == UNKNOWN and INTERRUPTED in v.reason, v.describe()
