@@ -414,7 +414,7 @@ class Encoding:
     def any_enabled(self, v: StateVars, kind: StepKind, a: int | None) -> z3.BoolRef:
         """Some choice of the row (by agent `a`) is enabled: built from the step's own guard."""
         if kind.arg in ("goal", "resource"):
-            return _or(self.guard_of(v, kind, a, x) for x, _ in self._choices(kind, a))
+            return _or(self._guard_ticked(v, kind, a, x) for x, _ in self._choices(kind, a))
         if kind.arg == "duration":
             return self.guard_of(v, kind, a, self.duration_bounds(v, a)[0])
         return self.guard_of(v, kind, a)
@@ -437,7 +437,8 @@ class Encoding:
     def _guard_ticked(self, v: StateVars, kind: StepKind, a: int | None, x: object) -> z3.BoolRef:
         """guard_of, telling `on_build` first (a slot's guard can take long to build)."""
         if self.on_build is not None:
-            self.on_build(f"{kind.name} {x}", -1, -1)
+            what = self.scn.slots[x].name if kind.arg == "goal" else x
+            self.on_build(f"{kind.name} {what}", -1, -1)
         return self.guard_of(v, kind, a, x)
 
     def urgent(self, v: StateVars) -> z3.BoolRef:
