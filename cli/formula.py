@@ -21,18 +21,29 @@ import json
 import re
 import sys
 from dataclasses import dataclass
-from typing import Any, Mapping, NoReturn, Sequence
+from typing import Any, BinaryIO, Mapping, NoReturn, Sequence, TextIO
 
 from promisecheck.model.errors import InputError
 from promisecheck.model.formula import (
-    SEMANTICS, Atom, GNode, Pos, PromiseView, Semantics, formulable, ground, make_atom,
-    parse_formula, promised_times)
+    SEMANTICS,
+    Atom,
+    GNode,
+    Pos,
+    PromiseView,
+    Semantics,
+    formulable,
+    ground,
+    make_atom,
+    parse_formula,
+    promised_times,
+)
 
 Path = tuple[str | int, ...]
 _KEYS = ("semantics", "objects", "facts", "promises", "now", "lookahead", "formula")
 _PROMISE_KEYS = ("atom", "negated", "valid_at", "goal")
 _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_\-]*")
 _BLANK = re.compile(r"[ \t\n\r]*")
+_GOAL_AT_AGENT = re.compile(r"[^@\s]+@[A-Za-z][A-Za-z0-9_\-]*")
 
 
 # --- JSON with positions --------------------------------------------------------------------
@@ -96,9 +107,20 @@ class _JsonReader:
         elif self.text.startswith("[", i):
             value, end = self.array(i, path)
         else:
-            value, end = self.scalars.raw_decode(self.text, i)
+            value, end = self.scalar(i)
         self.spans[path] = (i, end)
         return value, end
+
+    def scalar(self, i: int) -> tuple[Any, int]:
+        """A string, number, true, false or null; a number too long for Python's int
+        conversion (4300 digits) is an error at its position, not a ValueError."""
+        try:
+            return self.scalars.raw_decode(self.text, i)
+        except json.JSONDecodeError:
+            raise
+        except ValueError:
+            self.fail(i, f"invalid JSON: number with more than {sys.get_int_max_str_digits()} "
+                         "digits")
 
     def object(self, i: int, path: Path) -> tuple[dict[str, Any], int]:
         found: dict[str, Any] = {}
@@ -239,11 +261,13 @@ def _promise(fields: _Fields, value: Any, path: Path) -> PromiseView:
     entry = fields.mapping(value, path, _PROMISE_KEYS, ("atom", "valid_at", "goal"))
     negated = entry.get("negated", False)
     fields.expect(isinstance(negated, bool), path + ("negated",), "true or false", negated)
+    atom = fields.atom(entry["atom"], path + ("atom",))
+    valid_at = fields.natural(entry["valid_at"], path + ("valid_at",))
     goal = entry["goal"]
-    fields.expect(isinstance(goal, str) and goal != "", path + ("goal",),
-                  "a non-empty string 'goal@agent'", goal)
-    return PromiseView(fields.atom(entry["atom"], path + ("atom",)), negated,
-                       fields.natural(entry["valid_at"], path + ("valid_at",)), goal)
+    fields.expect(isinstance(goal, str) and _GOAL_AT_AGENT.fullmatch(goal) is not None,
+                  path + ("goal",), "a string 'goal@agent' (the goal's name, '@', an agent name)",
+                  goal)
+    return PromiseView(atom, negated, valid_at, goal)
 
 
 def _promises(fields: _Fields, value: Any) -> tuple[PromiseView, ...]:
@@ -289,21 +313,33 @@ def answer_text(text: str, source: str = "<stdin>") -> str:
     return json.dumps(answer(request, source=source, source_map=where))
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``promisecheck formula [FILE]``: read a request (stdin without FILE), print the reply.
-    Exit status 0, or 2 with the message on stderr for bad input."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    if len(args) > 1:
-        print("usage: promisecheck formula [REQUEST.json]", file=sys.stderr)
-        return 2
+def read_request(file: str | None, stdin: BinaryIO | TextIO) -> tuple[str, str]:
+    """(text, source) of a request: FILE, or standard input for None or "-".  UTF-8, with or
+    without a byte-order mark; undecodable bytes and unreadable files are InputErrors."""
+    if file is None or file == "-":
+        source = "<stdin>"
+        data = stdin.buffer.read() if hasattr(stdin, "buffer") else stdin.read()
+    else:
+        source = file
+        try:
+            with open(file, "rb") as handle:
+                data = handle.read()
+        except OSError as exc:
+            raise InputError(f"cannot read the request: {exc.strerror or exc}", source=file) \
+                from None
+    if isinstance(data, str):
+        return data.removeprefix("\ufeff"), source
     try:
-        if args and args[0] != "-":
-            with open(args[0], encoding="utf-8") as handle:
-                text, source = handle.read(), args[0]
-        else:
-            text, source = sys.stdin.read(), "<stdin>"
-        print(answer_text(text, source))
-    except (InputError, OSError) as e:
-        print(f"promisecheck formula: {e}", file=sys.stderr)
-        return 2
-    return 0
+        return data.decode("utf-8-sig"), source
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise InputError(f"not UTF-8 text: byte {exc.object[exc.start]:#04x} at offset "
+                         f"{exc.start}; expected a JSON request in UTF-8", source=source,
+                         line=line) from None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``promisecheck formula [FILE]``, the same as the ``formula`` command of the toolkit
+    (exit 0, or 3 with a one-line message for bad input)."""
+    from promisecheck.cli.main import main as toolkit_main
+    return toolkit_main(["formula", *(sys.argv[1:] if argv is None else argv)])

@@ -1,33 +1,87 @@
-"""The `promisecheck` command line: simulate, check, replay, formula, pddl.
+"""The `promisecheck` command line: simulate, check, replay, formula, pddl, catalogue, finding.
 
-Exit codes of `check`: 0 every property holds up to the depth, 1 a property is violated,
-2 unknown, 3 bad input.  Errors are one line naming the file, the line and what was expected.
+Exit codes (README.md, "Exit codes"): 0 every property holds up to the depth / the command
+did its job, 1 a property is violated, 2 unknown (or a run stopped by a limit), 3 bad input,
+4 (replay) the trace is rejected.  Errors are one line naming the file or option, the line
+and what was expected.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import sys
 import time
-from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
+from promisecheck.cli.report import (
+    Outputs,
+    Shown,
+    checked_outputs,
+    output_file,
+    output_folder,
+    quiet_stdout,
+    report_violation,
+)
 from promisecheck.model.errors import InputError, PromisecheckError
-from promisecheck.model.scenario import Options, Scenario
+from promisecheck.model.scenario import Scenario
+from promisecheck.model.simulate import DEFAULT_MAX_STEPS
 from promisecheck.proofs.bmc import SOLVERS
 
 EXIT_OK, EXIT_VIOLATED, EXIT_UNKNOWN, EXIT_INPUT = 0, 1, 2, 3
+MAX_DEPTH = 100_000
+"""The deepest `check --depth`: beyond it the engines' per-depth records would not fit in
+memory, and no run could reach it anyway."""
+XENONITE_DEFAULTS = {"configuration": "apr2022", "robots": 3, "containers": 5}
+CLI = "command line"
+
+
+# ------------------------------------------------------------------------------------ arguments
+def _integer(low: int = 0, high: int | None = None) -> Callable[[str], int]:
+    """An argparse type: an integer in low..high (high None: no upper bound)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got '{text[:40]}'") from None
+        if value < low or (high is not None and value > high):
+            upto = f"..{high}" if high is not None else " or more"
+            raise argparse.ArgumentTypeError(f"expected an integer {low}{upto}, got {value}")
+        return value
+    parse.__name__ = "integer"
+    return parse
+
+
+def _seconds(text: str) -> float:
+    """An argparse type: a finite, positive number of seconds."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got '{text[:40]}'") \
+            from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number of seconds > 0, got {text}")
+    return value
+
+
+def _refuse_unless(ok: bool, message: str) -> None:
+    if not ok:
+        raise InputError(message, source=CLI)
 
 
 def _scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
     """xenonite (with --configuration/--robots/--containers) or a catalogue entry."""
     from dataclasses import replace
-    from promisecheck.scenarios.catalogue import entry
-    from promisecheck.scenarios.xenonite import xenonite, xenonite_spec
+
     from promisecheck.model.scenario import compile_scenario
+    from promisecheck.scenarios.catalogue import entry
+    from promisecheck.scenarios.xenonite import xenonite_spec
     if args.scenario == "xenonite":
-        spec = xenonite_spec(args.configuration, args.robots, args.containers, promises)
+        given = {k: getattr(args, k, None) for k in XENONITE_DEFAULTS}
+        sizes = {k: v if v is not None else XENONITE_DEFAULTS[k] for k, v in given.items()}
+        spec = xenonite_spec(sizes["configuration"], sizes["robots"], sizes["containers"],
+                             promises)
         opts = spec.options
     else:
         spec = entry(args.scenario).scenario().spec
@@ -37,83 +91,131 @@ def _scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
         opts = replace(opts, pending_timeout=None)
     elif timeout is not None:
         if timeout < 0:
-            raise InputError(f"--pending-timeout must be >= 0 seconds, got {timeout}", source="command line")
+            raise InputError(f"--pending-timeout must be >= 0 seconds, got {timeout}", source=CLI)
         opts = replace(opts, pending_timeout=timeout)
     if getattr(args, "semantics", None):
         opts = replace(opts, semantics=args.semantics)
     return compile_scenario(replace(spec, options=opts))
 
 
+def _command_scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
+    """The scenario a command names; xenonite's size options are refused for a catalogue
+    scenario, which has its own agents and goals (they would be ignored)."""
+    if args.scenario != "xenonite":
+        given = [f"--{k}" for k in XENONITE_DEFAULTS if getattr(args, k, None) is not None]
+        verb = "applies" if len(given) == 1 else "apply"
+        _refuse_unless(not given, f"{', '.join(given)} {verb} to xenonite only; "
+                                  f"'{args.scenario}' is a catalogue scenario with its own "
+                                  "agents and goals")
+    return _scenario(args, promises)
+
+
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="xenonite, or a catalogue scenario (promisecheck catalogue)")
-    p.add_argument("--configuration", default="apr2022", choices=("apr2022", "dec2021"))
-    p.add_argument("--robots", type=int, default=3)
-    p.add_argument("--containers", type=int, default=5)
+    p.add_argument("--configuration", default=None, choices=("apr2022", "dec2021"),
+                   help="xenonite only (default apr2022)")
+    p.add_argument("--robots", type=int, default=None, help="xenonite only (default 3)")
+    p.add_argument("--containers", type=int, default=None, help="xenonite only (default 5)")
     p.add_argument("--semantics", choices=("cx", "paper"), default=None,
                    help="named semantics (default: cx, what the CX code does)")
 
 
 # ------------------------------------------------------------------------------------ simulate
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from promisecheck.model.simulate import simulate, summary
-    from promisecheck.cli.timeline import draw_timeline
-    from promisecheck.model.executive import apply_step
-    results = {}
-    runs = {}
+    from promisecheck.model.simulate import STOPPED_BY_LIMIT
+    _refuse_unless(args.planner_timeout is None or args.planner,
+                   "--planner-timeout applies only with --planner")
+    timelines = _simulate_timelines(args)
+    results, runs = {}, {}
     for label, promises in (("with_promises", True), ("without_promises", False)):
         if args.scenario != "xenonite" and not promises:
             continue
-        scn = _scenario(args, promises)
-        record: list[dict] = []
-        stepper, expander = _stepper(args, record)
-        t0 = time.monotonic()
-        try:
-            run = simulate(scn, args.seed, stepper=stepper, scheduler=args.scheduler)
-        finally:
-            if expander is not None:
-                expander.close()
-        res = summary(run)
-        res["seconds"] = round(time.monotonic() - t0, 2)
-        if expander is not None:
-            res["planning"] = planning_summary(record, args.planner)
-        results[label], runs[label] = res, run
+        results[label], runs[label] = _simulate_one(args, _command_scenario(args, promises))
     if "without_promises" in results:
         a, b = results["with_promises"]["makespan"], results["without_promises"]["makespan"]
         results["ratio_with_over_without"] = round(a / b, 4) if a and b else None
-    if args.timeline:
-        base = Path(args.timeline)
-        for label, run in runs.items():
-            path = base if label == "with_promises" else base.with_name(base.stem + "-without-promises.png")
-            draw_timeline(run, path)
-            results[label]["timeline"] = str(path)
+    _draw_runs(runs, timelines, results)
+    _print_simulation(args, results)
+    stopped = [(label, run) for label, run in runs.items() if run.status in STOPPED_BY_LIMIT]
+    for label, run in stopped:
+        limit = f"--max-steps {args.max_steps}" if run.status == "step bound" \
+            else f"--budget {args.budget:g} s"
+        print(f"promisecheck: simulate ({label.replace('_', ' ')}): stopped by {limit} after "
+              f"{len(run.steps)} steps at t={run.final.now}; the makespan is unknown",
+              file=sys.stderr)
+    return EXIT_UNKNOWN if stopped else EXIT_OK
+
+
+def _simulate_timelines(args: argparse.Namespace) -> dict[str, Outputs]:
+    """The timeline file of each run (with promises: the given name), checked now."""
+    if not args.timeline:
+        return {}
+    base = output_file(args.timeline, "--timeline", ".png")
+    paths = {"with_promises": base}
+    if args.scenario == "xenonite":
+        other = base.with_name(base.stem + "-without-promises.png")
+        paths["without_promises"] = output_file(str(other), "--timeline", ".png")
+    return {label: Outputs(timeline=path) for label, path in paths.items()}
+
+
+def _simulate_one(args: argparse.Namespace, scn: Scenario):
+    """One seeded run and its summary (with the planner's, when one expands the goals)."""
+    from promisecheck.model.simulate import simulate, summary
+    record: list[dict] = []
+    stepper, expander = _stepper(args, record)
+    t0 = time.monotonic()
+    try:
+        run = simulate(scn, args.seed, stepper=stepper, scheduler=args.scheduler,
+                       max_steps=args.max_steps, budget=args.budget)
+    finally:
+        if expander is not None:
+            expander.close()
+    res = summary(run)
+    res["seconds"] = round(time.monotonic() - t0, 2)
+    if expander is not None:
+        res["planning"] = planning_summary(record, args.planner)
+    return res, run
+
+
+def _draw_runs(runs: dict, timelines: dict[str, Outputs], results: dict) -> None:
+    from promisecheck.cli.timeline import draw_timeline
+    for label, outputs in timelines.items():
+        results[label]["timeline"] = str(draw_timeline(runs[label], outputs.timeline))
+
+
+def _print_simulation(args: argparse.Namespace, results: dict) -> None:
     if args.json:
         print(json.dumps(results, indent=1))
-    else:
-        for label in ("with_promises", "without_promises"):
-            if label in results:
-                r = results[label]
-                print(f"{label.replace('_', ' '):<17} makespan {r['makespan']} s  ({r['status']}, "
-                      f"{r['goals']} goals, {r['promise_based']} from promises, {r['steps']} steps)")
-                if "planning" in r:
-                    p = r["planning"]
-                    sec = {k: "-" if p[k] is None else f"{p[k]:.3f} s" for k in ("median_s", "max_s", "max_planned_s")}
-                    print(f"  planning ({p['planner']}): {p['calls']} planner calls, median {sec['median_s']}, "
-                          f"max {sec['max_s']} per call (max {sec['max_planned_s']} of those "
-                          f"that found a plan); outcomes {p['outcomes']}; "
-                          f"{p['library_calls']} fixed plans from the library")
-        if results.get("ratio_with_over_without"):
-            print(f"ratio with/without: {results['ratio_with_over_without']}")
-    return EXIT_OK
+        return
+    for label in ("with_promises", "without_promises"):
+        if label in results:
+            r = results[label]
+            print(f"{label.replace('_', ' '):<17} makespan {r['makespan']} s  ({r['status']}, "
+                  f"{r['goals']} goals, {r['promise_based']} from promises, {r['steps']} steps)")
+            if "planning" in r:
+                print(_planning_line(r["planning"]))
+    if results.get("ratio_with_over_without"):
+        print(f"ratio with/without: {results['ratio_with_over_without']}")
+
+
+def _planning_line(p: dict) -> str:
+    sec = {k: "-" if p[k] is None else f"{p[k]:.3f} s" for k in ("median_s", "max_s", "max_planned_s")}
+    return (f"  planning ({p['planner']}): {p['calls']} planner calls, median {sec['median_s']}, "
+            f"max {sec['max_s']} per call (max {sec['max_planned_s']} of those "
+            f"that found a plan); outcomes {p['outcomes']}; "
+            f"{p['library_calls']} fixed plans from the library")
 
 
 def _stepper(args: argparse.Namespace, record: list[dict]):
     """apply_step, with goals expanded by the planner when --planner is given."""
     from functools import partial
+
     from promisecheck.model.executive import apply_step
     if not args.planner:
         return apply_step, None
     from promisecheck.planning.expander import make_expander
-    expander = make_expander(args.planner, timeout=args.planner_timeout, record=record)
+    timeout = 20.0 if args.planner_timeout is None else args.planner_timeout
+    expander = make_expander(args.planner, timeout=timeout, record=record)
     return partial(apply_step, expander=expander), expander
 
 
@@ -135,69 +237,68 @@ def planning_summary(record: list[dict], planner: str) -> dict:
 # ------------------------------------------------------------------------------------ check
 def cmd_check(args: argparse.Namespace) -> int:
     from promisecheck.proofs.bmc import UNKNOWN, VIOLATED
-    from promisecheck.proofs.trace import format_trace, to_itf, write_itf
-    from promisecheck.properties.claims import PROPERTIES, wait_for_graph
+    from promisecheck.properties.claims import PROPERTIES
     props = tuple(args.property) if args.property else PROPERTIES
     for p in props:
-        if p not in PROPERTIES:
-            raise InputError(f"unknown property '{p}'; expected one of {', '.join(PROPERTIES)}",
-                             source="command line")
-    if args.depth < 0:
-        raise InputError(f"--depth must be >= 0, got {args.depth}", source="command line")
-    scn = _scenario(args)
-
+        _refuse_unless(p in PROPERTIES,
+                       f"unknown property '{p}'; expected one of {', '.join(PROPERTIES)}")
+    _check_engine_options(args)
+    outputs = checked_outputs(args.trace, args.timeline)
+    scn = _command_scenario(args)
     verdicts = _run_engine(args, scn, props)
     print(f"\n{scn.name}  (engine {args.engine}, semantics {scn.options.semantics}, pending timeout "
           f"{scn.options.pending_timeout if scn.options.pending_timeout is not None else 'none'})")
     for p in props:
         print(f"  {p:<28} {verdicts[p].describe()}")
-    code = EXIT_OK
-    if any(v.status == UNKNOWN for v in verdicts.values()):
-        code = EXIT_UNKNOWN
     violated = [v for v in verdicts.values() if v.status == VIOLATED]
-    if violated:
-        code = EXIT_VIOLATED
-        v = violated[0]
-        cx = v.trace
-        print("\ncounterexample (replayed on the executive):")
-        print(format_trace(scn, cx.states, cx.steps, f"{v.property}: {v.reason}"))
-        g = wait_for_graph(scn, cx.states[-1])
-        if g.number_of_edges():
-            print("wait-for edges in the last state: " + "; ".join(
-                f"{g.nodes[a]['label']} → {g.nodes[b]['label']} ({d['why']})" for a, b, d in g.edges(data=True)))
-        if args.trace:
-            doc = to_itf(scn, cx.states, cx.steps, f"{v.property}: {v.reason}", _scenario_args(args))
-            print(f"trace written to {write_itf(args.trace, doc)}")
-        if args.timeline:
-            from promisecheck.model.simulate import Run
-            from promisecheck.cli.timeline import draw_timeline
-            run = Run(scn, cx.states, cx.steps, status=f"violates {v.property}")
-            print(f"timeline written to {draw_timeline(run, args.timeline)}")
-    return code
+    if not violated:
+        for line in outputs.not_written():
+            print(line)
+        return EXIT_UNKNOWN if any(v.status == UNKNOWN for v in verdicts.values()) else EXIT_OK
+    v = violated[0]
+    print("\ncounterexample (replayed on the executive):")
+    shown = Shown(scn, v.trace.states, v.trace.steps, v.property, v.reason)
+    report_violation(shown, outputs, _scenario_args(args), wait_for=True)
+    return EXIT_VIOLATED
+
+
+def _check_engine_options(args: argparse.Namespace) -> None:
+    """Options of the other engine are refused rather than silently ignored."""
+    if args.engine == "bfs":
+        _refuse_unless(args.solver is None,
+                       "--solver applies to --engine bmc only (bfs uses no SMT solver set-up)")
+    else:
+        _refuse_unless(args.max_states is None,
+                       "--max-states applies to --engine bfs only (bmc stores no states)")
 
 
 def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...]) -> dict:
     """bmc (symbolic, bounded) or bfs (explicit states, for small scenarios), with a progress
     line per depth on stderr."""
     if args.engine == "bfs":
-        from promisecheck.proofs.explicit import check_explicit
+        from promisecheck.proofs.explicit import DEFAULT_MAX_STATES, check_explicit
 
         def states(pr) -> None:
             print(f"depth {pr.depth:>3}  {pr.seconds:7.1f} s  {pr.states} states", file=sys.stderr, flush=True)
+        limit = DEFAULT_MAX_STATES if args.max_states is None else args.max_states
         found = check_explicit(scn, props, args.depth, budget=args.budget, progress=states,
-                               max_states=args.max_states)
+                               max_states=limit)
         return {v.property: v for v in found}
     from promisecheck.proofs.bmc import bmc
 
     def progress(pr) -> None:
         print(f"depth {pr.depth:>3}  {pr.seconds:7.1f} s  open: {', '.join(pr.open) or '-'}",
               file=sys.stderr, flush=True)
-    return bmc(scn, props, args.depth, args.budget, progress, solver=args.solver)
+    return bmc(scn, props, args.depth, args.budget, progress, solver=args.solver or SOLVERS[0])
 
 
 def _scenario_args(args: argparse.Namespace) -> dict:
-    return {k: getattr(args, k, None) for k in ("scenario", "configuration", "robots", "containers",
-                                                 "semantics", "pending_timeout", "no_timeouts")}
+    """What an ITF trace records to rebuild the scenario: xenonite's sizes as used (defaults
+    filled in), none for a catalogue scenario."""
+    xen = args.scenario == "xenonite"
+    sizes = {k: (getattr(args, k, None) or v) if xen else None for k, v in XENONITE_DEFAULTS.items()}
+    return {"scenario": args.scenario, **sizes,
+            **{k: getattr(args, k, None) for k in ("semantics", "pending_timeout", "no_timeouts")}}
 
 
 # ------------------------------------------------------------------------------------ replay
@@ -233,33 +334,36 @@ def _replay_namespace(sa: dict) -> argparse.Namespace:
 
 # ------------------------------------------------------------------------------------ formula, pddl
 def cmd_formula(args: argparse.Namespace) -> int:
-    from promisecheck.cli.formula import answer_text
-    if args.file:
-        try:
-            text, src = Path(args.file).read_text(), args.file
-        except OSError as exc:
-            raise InputError(f"cannot read: {exc.strerror}", source=args.file) from None
-    else:
-        text, src = sys.stdin.read(), "<stdin>"
-    print(answer_text(text, source=src))
+    from promisecheck.cli.formula import answer_text, read_request
+    text, source = read_request(args.file, sys.stdin)
+    print(answer_text(text, source=source))
     return EXIT_OK
 
 
+PDDL_FILES = ("domain.pddl", "problem.pddl")
+
+
 def cmd_pddl(args: argparse.Namespace) -> int:
-    from promisecheck.planning.expander import write_pddl
     from promisecheck.model.simulate import simulate
-    scn = _scenario(args)
-    if args.agent not in scn.agents:
-        raise InputError(f"unknown agent '{args.agent}'; expected one of {', '.join(scn.agents)}",
-                         source="command line")
+    from promisecheck.planning.expander import write_pddl
+    folder = output_folder(args.out, "--out", PDDL_FILES, args.force)
+    scn = _command_scenario(args)
+    _refuse_unless(args.agent in scn.agents,
+                   f"unknown agent '{args.agent}'; expected one of {', '.join(scn.agents)}")
     a = scn.agents.index(args.agent)
     names = {scn.slots[i].name: i for i in scn.agent_slots[a]}
-    if args.goal not in names:
-        raise InputError(f"unknown goal '{args.goal}' for {args.agent}; e.g. {', '.join(list(names)[:4])}",
-                         source="command line")
+    _refuse_unless(args.goal in names,
+                   f"unknown goal '{args.goal}' for {args.agent}; e.g. {', '.join(list(names)[:4])}")
     run = simulate(scn, args.seed, time_bound=args.at)
     state = next((s for s in run.states if s.now >= args.at), run.final)
-    dom, prob = write_pddl(scn, state, a, names[args.goal], args.out, overwrite=args.force)
+    _refuse_unless(state.now >= args.at or run.status == "time bound",
+                   f"--at {args.at} is after the end of the seeded run ({run.status} at "
+                   f"t={run.final.now}); expected 0..{run.final.now}")
+    try:
+        folder.mkdir(exist_ok=True)
+        dom, prob = write_pddl(scn, state, a, names[args.goal], folder, overwrite=args.force)
+    except OSError as exc:
+        raise InputError(f"--out: cannot write: {exc.strerror or exc}", source=args.out) from None
     print(f"domain:  {dom}\nproblem: {prob}  (state of a seeded run at t={state.now})")
     return EXIT_OK
 
@@ -280,9 +384,10 @@ def cmd_catalogue(args: argparse.Namespace) -> int:
 
 def cmd_finding(args: argparse.Namespace) -> int:
     """Reproduce a Xenonite finding: replay its trace, print it, optionally write ITF/timeline."""
+    from promisecheck.proofs.trace import replay
     from promisecheck.scenarios.findings import finding
-    from promisecheck.proofs.trace import format_trace, replay, to_itf, write_itf
     f = finding(args.name)
+    outputs = checked_outputs(args.trace, args.timeline)
     scn = f.scenario()
     found = f.trace(scn)
     if found is None:
@@ -292,88 +397,111 @@ def cmd_finding(args: argparse.Namespace) -> int:
     if rep.mismatch or rep.states != found.states:
         print(f"{f.name}: the trace does not replay: {rep.mismatch}", file=sys.stderr)
         return EXIT_UNKNOWN
-    print(format_trace(scn, found.states, found.steps, f"{f.property}: {found.message}",
-                       tail=args.tail))
-    if args.trace:
-        sa = {"scenario": "xenonite", "finding": f.name, "configuration": f.configuration,
-              "robots": f.robots, "containers": f.containers}
-        doc = to_itf(scn, found.states, found.steps, f"{f.property}: {found.message}", sa)
-        print(f"trace written to {write_itf(args.trace, doc)}")
-    if args.timeline:
-        from promisecheck.model.simulate import Run
-        from promisecheck.cli.timeline import draw_timeline
-        run = Run(scn, found.states, found.steps, status=f"violates {f.property}")
-        print(f"timeline written to {draw_timeline(run, args.timeline)}")
+    sa = {"scenario": "xenonite", "finding": f.name, "configuration": f.configuration,
+          "robots": f.robots, "containers": f.containers}
+    shown = Shown(scn, found.states, found.steps, f.property, found.message)
+    report_violation(shown, outputs, sa, tail=args.tail)
     return EXIT_VIOLATED
 
 
 # ------------------------------------------------------------------------------------ main
 class _Parser(argparse.ArgumentParser):
-    """Bad command-line input exits with 3 (bad input), not argparse's 2 (our 'unknown')."""
+    """Bad command-line input exits with 3 (bad input), not argparse's 2 (our 'unknown'), and
+    the error is one line."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.print_usage(sys.stderr)
-        print(f"promisecheck: error: {message} (command line)", file=sys.stderr)
+        print(f"promisecheck: error: {CLI}: {message} (see `{self.prog} --help`)",
+              file=sys.stderr)
         raise SystemExit(EXIT_INPUT)
 
 
-def parser() -> argparse.ArgumentParser:
-    top = _Parser(prog="promisecheck", description=__doc__.splitlines()[0])
-    sub = top.add_subparsers(dest="command", required=True)
+def _add_output_args(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--trace", default=None, help=f"write {what} as ITF JSON (into an existing folder)")
+    p.add_argument("--timeline", default=None, help=f"draw {what} to FILE.png (into an existing folder)")
+
+
+def _simulate_parser(sub) -> None:
     p = sub.add_parser("simulate", help="run a scenario with and without promises")
     _add_scenario_args(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--scheduler", choices=("effects-first", "random"), default="effects-first")
     p.add_argument("--planner", default=None, help="expand goals with a planner (kairos, aries, tamer)")
-    p.add_argument("--planner-timeout", type=float, default=20.0)
+    p.add_argument("--planner-timeout", type=_seconds, default=None,
+                   help="seconds per planner call (default 20; only with --planner)")
+    p.add_argument("--max-steps", type=_integer(1), default=DEFAULT_MAX_STEPS,
+                   help=f"stop each run after this many steps (default {DEFAULT_MAX_STEPS}; exit 2)")
+    p.add_argument("--budget", type=_seconds, default=None,
+                   help="stop each run after this many seconds of wall-clock time (exit 2)")
     p.add_argument("--timeline", default=None, help="draw the runs to FILE.png")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_simulate)
+
+
+def _check_parser(sub) -> None:
     p = sub.add_parser("check", help="bounded model checking of the properties")
     _add_scenario_args(p)
     p.add_argument("--property", action="append", default=[])
-    p.add_argument("--depth", type=int, default=30)
-    p.add_argument("--budget", type=float, default=None, help="time budget in seconds")
+    p.add_argument("--depth", type=_integer(0, MAX_DEPTH), default=30)
+    p.add_argument("--budget", type=_seconds, default=None, help="time budget in seconds")
     p.add_argument("--engine", choices=("bmc", "bfs"), default="bmc",
                    help="bmc: bounded SMT (default); bfs: explicit-state search, small scenarios only")
-    p.add_argument("--solver", choices=SOLVERS, default=SOLVERS[0], help="z3 solver set-up for bmc")
-    p.add_argument("--max-states", type=int, default=200_000, help="bfs: give up (unknown) beyond this")
+    p.add_argument("--solver", choices=SOLVERS, default=None,
+                   help=f"bmc only: z3 solver set-up (default {SOLVERS[0]})")
+    p.add_argument("--max-states", type=_integer(1), default=None,
+                   help="bfs only: give up (unknown) beyond this many states (default 200000)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--pending-timeout", type=int, default=None)
+    g.add_argument("--pending-timeout", type=_integer(0), default=None)
     g.add_argument("--no-timeouts", action="store_true")
-    p.add_argument("--trace", default=None, help="write the counterexample as ITF JSON")
-    p.add_argument("--timeline", default=None, help="draw the counterexample to FILE.png")
+    _add_output_args(p, "the counterexample")
     p.set_defaults(func=cmd_check)
+
+
+def _other_parsers(sub) -> None:
     p = sub.add_parser("replay", help="replay an ITF trace on the executive")
     p.add_argument("file")
     p.set_defaults(func=cmd_replay)
-    p = sub.add_parser("formula", help="From/Until of a formula: one JSON object on stdin")
-    p.add_argument("file", nargs="?")
+    p = sub.add_parser("formula", help="From/Until of a formula: one JSON object from FILE or stdin")
+    p.add_argument("file", nargs="?", help="the request (UTF-8 JSON); '-' or none: standard input")
     p.set_defaults(func=cmd_formula)
     p = sub.add_parser("pddl", help="write the planning problem of a goal with promises as TILs")
     _add_scenario_args(p)
     p.add_argument("--agent", required=True)
     p.add_argument("--goal", required=True)
-    p.add_argument("--at", type=int, default=0)
+    p.add_argument("--at", type=_integer(0), default=0,
+                   help="seconds into the seeded run (0 up to the run's end)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=".")
+    p.add_argument("--out", default=".", help="folder for domain.pddl and problem.pddl "
+                                             "(created if its parent exists)")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.set_defaults(func=cmd_pddl)
     p = sub.add_parser("catalogue", help="list the named scenarios and expected verdicts")
     p.set_defaults(func=cmd_catalogue)
     p = sub.add_parser("finding", help="reproduce a Xenonite finding and show its replayed trace")
     p.add_argument("name")
-    p.add_argument("--tail", type=int, default=30, help="show only the last N steps (0: all)")
-    p.add_argument("--trace", default=None, help="write the trace as ITF JSON")
-    p.add_argument("--timeline", default=None, help="draw the trace to FILE.png")
+    p.add_argument("--tail", type=_integer(0), default=30, help="show only the last N steps (0: all)")
+    _add_output_args(p, "the trace")
     p.set_defaults(func=cmd_finding)
+
+
+def parser() -> argparse.ArgumentParser:
+    top = _Parser(prog="promisecheck", description=__doc__.splitlines()[0])
+    sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _simulate_parser(sub)
+    _check_parser(sub)
+    _other_parsers(sub)
     return top
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    """Run one command; its exit code (README.md, "Exit codes")."""
     try:
-        return args.func(args)
+        args = parser().parse_args(argv)
+    except SystemExit as done:   # --help (0) or a bad command line (3, already printed)
+        return done.code if isinstance(done.code, int) else EXIT_INPUT
+    try:
+        code = args.func(args)
+        sys.stdout.flush()
+        return code
     except InputError as exc:
         print(f"promisecheck: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
@@ -382,6 +510,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_UNKNOWN
     except KeyboardInterrupt:
         print("promisecheck: interrupted", file=sys.stderr)
+        return EXIT_UNKNOWN
+    except BrokenPipeError:      # the reader went away (`| head`): the output was cut short
+        quiet_stdout()
         return EXIT_UNKNOWN
 
 

@@ -2,6 +2,7 @@
 hatched where the goal was formulated from a promise; promises and locks beneath."""
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 from promisecheck.model.errors import InputError
@@ -10,6 +11,8 @@ from promisecheck.model.simulate import Run, goal_intervals, promise_intervals
 COLOURS = {"FILL-CONTAINER": "#8dd3c7", "DELIVER": "#fdb462", "START-MACHINE": "#bebada",
            "CLEAN-MACHINE": "#fb8072", "DELIVER-XENONITE": "#80b1d3"}
 FALLBACK = ("#b3de69", "#fccde5", "#d9d9d9", "#bc80bd", "#ccebc5", "#ffed6f")
+MAX_WIDTH_INCHES = 120.0
+"""Long runs are squeezed into this width: beyond it the PNG would exceed matplotlib's limit."""
 
 
 def _colour(family: str, known: dict[str, str]) -> str:
@@ -20,8 +23,9 @@ def _colour(family: str, known: dict[str, str]) -> str:
 
 def draw_timeline(run: Run, path: str | Path, title: str | None = None,
                   show_promises: bool = True) -> Path:
-    """Write a PNG of the run.  A light bar spans formulation to dispatch, a solid bar
-    dispatch to the goal's end; the label is the goal, with its outcome when not COMPLETED."""
+    """Write a PNG of the run (into an existing folder: none is created).  A light bar spans
+    formulation to dispatch, a solid bar dispatch to the goal's end; the label is the goal,
+    with its outcome when not COMPLETED."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -35,7 +39,7 @@ def draw_timeline(run: Run, path: str | Path, title: str | None = None,
     rows = list(scn.agents)
     prom = list(promise_intervals(run)) if show_promises else []
     height = 1.2 + 0.9 * len(rows) + (0.25 * min(len(prom), 40) if prom else 0)
-    fig, ax = plt.subplots(figsize=(max(10.0, end / 18), height))
+    fig, ax = plt.subplots(figsize=(min(max(10.0, end / 18), MAX_WIDTH_INCHES), height))
     known: dict[str, str] = {}
     for iv in goal_intervals(run):
         y = rows.index(iv.agent)
@@ -67,8 +71,15 @@ def draw_timeline(run: Run, path: str | Path, title: str | None = None,
                          label="formulated from a promise"))
     ax.legend(handles=handles, fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.12),
               ncol=min(len(handles), 6))
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=150)
-    plt.close(fig)
+    with warnings.catch_warnings():
+        # tight_layout warns (and leaves the layout as it is) when long labels do not fit
+        warnings.simplefilter("ignore", UserWarning)
+        fig.tight_layout()
+    try:
+        fig.savefig(out, dpi=150)
+    except OSError as exc:
+        raise InputError(f"cannot write the timeline: {exc.strerror or exc}",
+                         source=str(out)) from None
+    finally:
+        plt.close(fig)
     return out
