@@ -462,11 +462,60 @@ def _domains(objects: Mapping[str, Sequence[str]], source: str) -> dict[str, tup
     return domains
 
 
+MAX_GROUND_NODES = 100_000
+"""The most nodes a ground formula may have: a quantifier expands into one copy of its body per
+binding, so a few parameters over a few dozen objects would otherwise exhaust time and memory."""
+
+
 def ground(f: Formula, objects: Mapping[str, Sequence[str]],
-           binding: Mapping[str, str] = _EMPTY, *, source: str = "<formula>") -> GNode:
-    """Ground f under binding; quantifiers expand over their type, (imply a b) = (or (not a) b)."""
+           binding: Mapping[str, str] = _EMPTY, *, source: str = "<formula>",
+           max_nodes: int = MAX_GROUND_NODES) -> GNode:
+    """Ground f under binding; quantifiers expand over their type, (imply a b) = (or (not a) b).
+    InputError, before any expansion, when the result would have more than max_nodes nodes."""
     env = {k.lower(): v.upper() for k, v in binding.items()}
-    return _Grounder(_domains(objects, source), source).node(f, env)
+    domains = _domains(objects, source)
+    size = ground_size(f, domains)
+    if size > max_nodes:
+        at = _first_quantifier(f)
+        raise InputError(f"grounding would build {size} formula nodes (each quantifier copies "
+                         f"its body once per binding of its parameters); the limit is "
+                         f"{max_nodes}: use fewer parameters or objects",
+                         source=source, line=at[0] if at else None, column=at[1] if at else None)
+    return _Grounder(domains, source).node(f, env)
+
+
+def ground_size(f: Formula, domains: Mapping[str, Sequence[str]]) -> int:
+    """The number of nodes `ground` builds for f; an unknown type counts as empty (grounding
+    then reports it)."""
+    match f:
+        case Pred() | Equals():
+            return 1
+        case Not(child):
+            return 1 + ground_size(child, domains)
+        case And(children) | Or(children):
+            return 1 + sum(ground_size(c, domains) for c in children)
+        case Imply(a, b):
+            return 2 + ground_size(a, domains) + ground_size(b, domains)
+        case Forall(params, body) | Exists(params, body):
+            bindings = 1
+            for _, kind in params:
+                bindings *= len(domains.get(kind.lower(), ()))
+            return 1 + bindings * ground_size(body, domains)
+    raise TypeError(f"not a formula: {f!r}")
+
+
+def _first_quantifier(f: Formula) -> Pos | None:
+    """Where the outermost, first quantifier of f is, if it has one."""
+    match f:
+        case Forall(_, _, at) | Exists(_, _, at):
+            return at
+        case Not(child):
+            return _first_quantifier(child)
+        case Imply(a, b):
+            return _first_quantifier(a) or _first_quantifier(b)
+        case And(children) | Or(children):
+            return next((at for c in children if (at := _first_quantifier(c))), None)
+    return None
 
 
 @dataclass(frozen=True)
