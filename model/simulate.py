@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import random
+import time
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Callable, Iterator
 
 from promisecheck.model.executive import (
@@ -14,13 +16,28 @@ from promisecheck.model.state import GoalRef, Mode, Outcome, State, Step
 Chooser = Callable[[list[Step]], Step]
 
 
+class RunStatus(StrEnum):
+    """How a simulation ended.  The last two are limits of the run, not of the scenario: the
+    makespan of a run stopped by them is unknown."""
+    RUNNING = "running"
+    COMPLETED = "completed"
+    DEADLOCK = "deadlock"
+    TIME_BOUND = "time bound"        # the scenario's (or the caller's) time bound was reached
+    STEP_BOUND = "step bound"        # max_steps steps were taken
+    BUDGET = "time budget"           # budget seconds of wall-clock time were used
+
+
+STOPPED_BY_LIMIT = (RunStatus.STEP_BOUND, RunStatus.BUDGET)
+
+
 @dataclass
 class Run:
-    """A path of the executive: states[i] --steps[i]--> states[i+1]."""
+    """A path of the executive: states[i] --steps[i]--> states[i+1].  `status` is a
+    RunStatus for simulated runs; a drawn counterexample carries its own text."""
     scenario: Scenario
     states: list[State]
     steps: list[Step]
-    status: str = "running"   # completed | deadlock | time bound | step bound
+    status: RunStatus | str = RunStatus.RUNNING
     planning: list[dict] = field(default_factory=list)
 
     @property
@@ -60,35 +77,45 @@ def effects_first_chooser(rng: random.Random) -> Chooser:
     return choose
 
 
-def simulate(scn: Scenario, seed: int = 0, *, max_steps: int = 200_000,
+DEFAULT_MAX_STEPS = 200_000
+
+
+def simulate(scn: Scenario, seed: int = 0, *, max_steps: int = DEFAULT_MAX_STEPS,
              time_bound: int | None = None, chooser: Chooser | None = None,
              stepper: Callable[[Scenario, State, Step], State] = apply_step,
-             start: State | None = None, scheduler: str = "random") -> Run:
-    """Run until the scenario ends, deadlocks, or a bound is hit.  `scheduler` is "random"
-    (uniform over enabled steps) or "effects-first"."""
+             start: State | None = None, scheduler: str = "random",
+             budget: float | None = None) -> Run:
+    """Run until the scenario ends, deadlocks, or a bound is hit: `time_bound` (scenario
+    seconds, default the horizon), `max_steps` steps, or `budget` seconds of wall-clock time
+    (checked between steps).  `scheduler` is "random" (uniform over enabled steps) or
+    "effects-first"."""
     rng = random.Random(seed)
     choose = chooser or (effects_first_chooser(rng) if scheduler == "effects-first"
                          else weighted_chooser(rng))
     bound = scn.spec.horizon if time_bound is None else time_bound
+    deadline = None if budget is None else time.monotonic() + budget
     s = start if start is not None else initial_state(scn)
     run = Run(scn, [s], [])
     for _ in range(max_steps):
         if s.ended:
-            run.status = "completed"
+            run.status = RunStatus.COMPLETED
+            return run
+        if deadline is not None and time.monotonic() >= deadline:
+            run.status = RunStatus.BUDGET
             return run
         steps = enabled_steps(scn, s)
         progress = [st for st in steps if st.name != "stall_agent"]
         if not progress:
-            run.status = "deadlock"
+            run.status = RunStatus.DEADLOCK
             return run
         step = choose(steps)
         if step.name == "advance_time" and dict(step.choice)["to"] > bound:
-            run.status = "time bound"
+            run.status = RunStatus.TIME_BOUND
             return run
         s = stepper(scn, s, step)
         run.steps.append(step)
         run.states.append(s)
-    run.status = "completed" if s.ended else "step bound"
+    run.status = RunStatus.COMPLETED if s.ended else RunStatus.STEP_BOUND
     return run
 
 
