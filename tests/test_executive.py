@@ -94,8 +94,8 @@ def _cli(*args: str, stdin: str = "") -> subprocess.CompletedProcess:
 
 def test_cli_formula_answers_json() -> None:
     req = {"semantics": "cx", "objects": {"thing": ["A"]}, "facts": [["p3", "A"]],
-           "promises": [{"atom": ["p1", "A"], "negated": False, "valid_at": 1030, "goal": "G1"},
-                        {"atom": ["p2", "A"], "negated": False, "valid_at": 1010, "goal": "G2"}],
+           "promises": [{"atom": ["p1", "A"], "negated": False, "valid_at": 1030, "goal": "G1@R1"},
+                        {"atom": ["p2", "A"], "negated": False, "valid_at": 1010, "goal": "G2@R2"}],
            "now": 1000, "lookahead": 31, "formula": "(and (p1 A) (p2 A) (p3 A))"}
     out = _cli("formula", stdin=json.dumps(req))
     assert out.returncode == 0, out.stderr
