@@ -319,6 +319,8 @@ def read_request(file: str | None, stdin: BinaryIO | TextIO) -> tuple[str, str]:
     if file is None or file == "-":
         source = "<stdin>"
         data = stdin.buffer.read() if hasattr(stdin, "buffer") else stdin.read()
+    elif file == "":
+        raise InputError("expected a request file name, got an empty one", source="command line")
     else:
         source = file
         try:

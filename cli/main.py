@@ -410,7 +410,7 @@ class _Parser(argparse.ArgumentParser):
     the error is one line."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        print(f"promisecheck: error: {CLI}: {message} (see `{self.prog} --help`)",
+        print(f"promisecheck: error: {CLI}: {one_line(message)} (see `{self.prog} --help`)",
               file=sys.stderr)
         raise SystemExit(EXIT_INPUT)
 
@@ -492,6 +492,12 @@ def parser() -> argparse.ArgumentParser:
     return top
 
 
+def one_line(text: str) -> str:
+    """text with every unprintable character (newlines, other line separators, control
+    characters a user's input may carry) escaped, so that an error stays one line."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; its exit code (README.md, "Exit codes")."""
     try:
@@ -503,10 +509,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()
         return code
     except InputError as exc:
-        print(f"promisecheck: error: {exc}", file=sys.stderr)
+        print(f"promisecheck: error: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_INPUT
     except PromisecheckError as exc:
-        print(f"promisecheck: {exc}", file=sys.stderr)
+        print(f"promisecheck: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_UNKNOWN
     except KeyboardInterrupt:
         print("promisecheck: interrupted", file=sys.stderr)

@@ -64,6 +64,8 @@ def _writable_file(out: Path, option: str, itf: bool) -> None:
         raise InputError(f"{option}: the folder '{out.parent}' does not exist or is not a "
                          "folder (no folder is created)", source=where)
     if out.exists():
+        if not out.is_file():
+            raise InputError(f"{option}: exists and is not a regular file", source=where)
         if itf and not is_promisecheck_trace(out):
             raise InputError(f"{option}: exists and is not a promisecheck trace; refusing to "
                              "overwrite it", source=where)

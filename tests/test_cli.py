@@ -22,6 +22,12 @@ BAD_INPUT = 3
 cli = importlib.import_module("promisecheck.cli.main")
 
 
+@pytest.fixture(autouse=True)
+def in_tmp_path(tmp_path, monkeypatch) -> None:
+    """Commands with default output paths (pddl --out .) write into the test's folder."""
+    monkeypatch.chdir(tmp_path)
+
+
 def run(capsys, *argv: str) -> tuple[int, str, str]:
     """(exit code, stdout, stderr) of the command line, in-process."""
     code = cli.main(list(argv))
@@ -296,9 +302,17 @@ def test_ground_size_is_the_number_of_nodes_ground_builds() -> None:
         ground(f, objects, max_nodes=10)
 
 
+def test_an_error_quoting_control_characters_stays_one_line(tmp_path, capsys) -> None:
+    """Found by the fuzz tier: a key "\x1e" (a line separator to str.splitlines) was printed raw."""
+    f = tmp_path / "r.json"
+    f.write_text(json.dumps({**REQUEST, "\x1e\n": 1}))
+    assert_bad_input(capsys, ("formula", str(f)), "unknown key")
+
+
 def test_formula_unreadable_source_is_named(tmp_path, capsys) -> None:
     assert_bad_input(capsys, ("formula", str(tmp_path)), str(tmp_path))
     assert_bad_input(capsys, ("formula", str(tmp_path / "nope.json")), "nope.json")
+    assert_bad_input(capsys, ("formula", ""), "command line: expected a request file name")
 
 
 # --- simulate limits -----------------------------------------------------------------------
