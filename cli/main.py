@@ -28,6 +28,7 @@ from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.simulate import DEFAULT_MAX_STEPS
 from promisecheck.proofs.bmc import SOLVERS
+from promisecheck.proofs.explicit import DEFAULT_MAX_STATES
 
 EXIT_OK, EXIT_VIOLATED, EXIT_UNKNOWN, EXIT_INPUT = 0, 1, 2, 3
 MAX_DEPTH = 100_000
@@ -276,7 +277,7 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
     """bmc (symbolic, bounded) or bfs (explicit states, for small scenarios), with a progress
     line per depth on stderr."""
     if args.engine == "bfs":
-        from promisecheck.proofs.explicit import DEFAULT_MAX_STATES, check_explicit
+        from promisecheck.proofs.explicit import check_explicit
 
         def states(pr) -> None:
             print(f"depth {pr.depth:>3}  {pr.seconds:7.1f} s  {pr.states} states", file=sys.stderr, flush=True)
@@ -448,7 +449,8 @@ def _check_parser(sub) -> None:
     p.add_argument("--solver", choices=SOLVERS, default=None,
                    help=f"bmc only: z3 solver set-up (default {SOLVERS[0]})")
     p.add_argument("--max-states", type=_integer(1), default=None,
-                   help="bfs only: give up (unknown) beyond this many states (default 200000)")
+                   help=f"bfs only: give up (unknown) beyond this many states "
+                        f"(default {DEFAULT_MAX_STATES})")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--pending-timeout", type=_integer(0), default=None)
     g.add_argument("--no-timeouts", action="store_true")
