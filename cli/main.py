@@ -14,6 +14,7 @@ import math
 import statistics
 import sys
 import time
+from pathlib import Path
 from typing import Callable, Sequence
 
 from promisecheck.cli.report import (
@@ -248,10 +249,16 @@ def cmd_check(args: argparse.Namespace) -> int:
     outputs = checked_outputs(args.trace, args.timeline)
     scn = _command_scenario(args)
     verdicts = _run_engine(args, scn, props)
-    print(f"\n{scn.name}  (engine {args.engine}, semantics {scn.options.semantics}, pending timeout "
-          f"{scn.options.pending_timeout if scn.options.pending_timeout is not None else 'none'})")
-    for p in props:
-        print(f"  {p:<28} {verdicts[p].describe()}")
+    certs = _write_certificates(args, scn, verdicts)
+    if args.json:
+        _print_json(args, scn, props, verdicts, certs)
+    else:
+        print(f"\n{scn.name}  (engine {args.engine}, semantics {scn.options.semantics}, pending "
+              f"timeout {scn.options.pending_timeout if scn.options.pending_timeout is not None else 'none'})")
+        for p in props:
+            print(f"  {p:<28} {verdicts[p].describe()}")
+        for p, path in certs.items():
+            print(f"certificate of {p} written to {path}")
     violated = [v for v in verdicts.values() if v.status == VIOLATED]
     if not violated:
         for line in outputs.not_written():
@@ -264,19 +271,59 @@ def cmd_check(args: argparse.Namespace) -> int:
     return EXIT_VIOLATED
 
 
+def _write_certificates(args: argparse.Namespace, scn: Scenario, verdicts: dict) -> dict[str, str]:
+    """Each proved property's certificate, as DIR/PROPERTY.cert.json (never overwriting)."""
+    if args.certificates is None:
+        return {}
+    from promisecheck.proofs.certificate import write_certificate
+    from promisecheck.proofs.system import ScenarioSystem
+    out = {}
+    for name, v in verdicts.items():
+        if v.certificate is not None:
+            path = Path(args.certificates) / f"{name}.cert.json"
+            out[name] = str(write_certificate(path, v.certificate, ScenarioSystem(scn),
+                                              _scenario_args(args)))
+    return out
+
+
+def _print_json(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...], verdicts: dict,
+                certs: dict[str, str]) -> None:
+    """One JSON object per line and property: what a CI job needs to decide."""
+    for p in props:
+        v = verdicts[p]
+        print(json.dumps({"scenario": scn.name, "property": p, "verdict": str(v.status),
+                          "depth": v.depth, "reason": v.reason, "engine": args.engine,
+                          "seconds": round(v.seconds, 3), "certificate": certs.get(p),
+                          "trace": args.trace if v.trace is not None else None}))
+
+
 def _check_engine_options(args: argparse.Namespace) -> None:
     """Options of the other engine are refused rather than silently ignored."""
-    if args.engine == "bfs":
+    if args.engine != "bmc":
         _refuse_unless(args.solver is None,
-                       "--solver applies to --engine bmc only (bfs uses no SMT solver set-up)")
-    else:
+                       f"--solver applies to --engine bmc only, not {args.engine}")
+    if args.engine != "bfs":
         _refuse_unless(args.max_states is None,
-                       "--max-states applies to --engine bfs only (bmc stores no states)")
+                       f"--max-states applies to --engine bfs only ({args.engine} stores no states)")
+    if args.engine not in ("kind", "pdr"):
+        _refuse_unless(args.certificates is None,
+                       "--certificates applies to --engine kind or pdr (the provers)")
+    if args.certificates is not None:
+        _refuse_unless(Path(args.certificates).is_dir(),
+                       f"--certificates {args.certificates}: not an existing folder")
 
 
 def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...]) -> dict:
     """bmc (symbolic, bounded) or bfs (explicit states, for small scenarios), with a progress
     line per depth on stderr."""
+    if args.engine in ("kind", "pdr"):
+        from promisecheck.proofs.unbounded import prove
+
+        def proving(pr) -> None:
+            print(f"proved/decided {len(props) - len(pr.open)}/{len(props)}  {pr.seconds:7.1f} s  "
+                  f"open: {', '.join(pr.open) or '-'}", file=sys.stderr, flush=True)
+        return prove(scn, props, args.engine, max_k=max(1, args.depth), budget=args.budget,
+                     progress=proving)
     if args.engine == "bfs":
         from promisecheck.proofs.explicit import check_explicit
 
@@ -495,8 +542,16 @@ def _check_parser(sub) -> None:
     p.add_argument("--property", action="append", default=[])
     p.add_argument("--depth", type=_integer(0, MAX_DEPTH), default=30)
     p.add_argument("--budget", type=_seconds, default=None, help="time budget in seconds")
-    p.add_argument("--engine", choices=("bmc", "bfs"), default="bmc",
-                   help="bmc: bounded SMT (default); bfs: explicit-state search, small scenarios only")
+    p.add_argument("--engine", choices=("bmc", "bfs", "kind", "pdr"), default="bmc",
+                   help="bmc: bounded SMT (default); bfs: explicit-state search, small scenarios "
+                        "only; kind: k-induction up to k = --depth; pdr: IC3/PDR (z3 Spacer). "
+                        "kind and pdr prove for all depths, with certificates re-checked by z3 "
+                        "and yices")
+    p.add_argument("--certificates", default=None, metavar="DIR",
+                   help="kind/pdr: write each proved property's certificate to DIR/PROPERTY.cert.json")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object per property (verdict, depth, engine, seconds, "
+                        "certificate and trace paths) instead of the table")
     p.add_argument("--solver", choices=SOLVERS, default=None,
                    help=f"bmc only: z3 solver set-up (default {SOLVERS[0]})")
     p.add_argument("--max-states", type=_integer(1), default=None,
@@ -509,7 +564,43 @@ def _check_parser(sub) -> None:
     p.set_defaults(func=cmd_check)
 
 
+def cmd_certify(args: argparse.Namespace) -> int:
+    """Re-check a stored certificate against the scenario it names, with z3 and yices."""
+    from promisecheck.proofs.certificate import Certificate, check_certificate, read_invariant
+    from promisecheck.proofs.system import ScenarioSystem
+    src = args.file
+    try:
+        doc = json.loads(Path(src).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"not a readable certificate: {exc}", source=src) from None
+    if not (isinstance(doc, dict) and doc.get("format") == "promisecheck-certificate"):
+        raise InputError("not a promisecheck certificate (expected format "
+                         "'promisecheck-certificate')", source=src)
+    name, k, text = doc.get("property"), doc.get("k", 1), doc.get("invariant_smt2")
+    from promisecheck.properties.claims import PROPERTIES
+    if name not in PROPERTIES or not isinstance(k, int) or k < 1 or not isinstance(text, str):
+        raise InputError("expected 'property' (a property name), 'k' (>= 1) and "
+                         "'invariant_smt2' (text)", source=src)
+    sa = doc.get("scenario_args")
+    if not isinstance(sa, dict):
+        raise InputError("#scenario_args must be an object", source=src)
+    system = ScenarioSystem(_replay_scenario(sa, src))
+    cert = Certificate(name, read_invariant(system, text, src), str(doc.get("engine")), k)
+    check_certificate(system, cert, args.timeout)
+    for solver, answer in cert.checks.items():
+        print(f"{solver:<6} {'confirms' if answer == 'unsat' else 'does not confirm'}: {answer}")
+    if cert.confirmed:
+        print(f"certificate of {name} re-checked: proved")
+        return EXIT_OK
+    print(f"certificate of {name} REJECTED", file=sys.stderr)
+    return EXIT_REJECTED
+
+
 def _other_parsers(sub) -> None:
+    p = sub.add_parser("certify", help="re-check a stored proof certificate with z3 and yices")
+    p.add_argument("file")
+    p.add_argument("--timeout", type=_seconds, default=600.0, help="seconds per solver query")
+    p.set_defaults(func=cmd_certify)
     p = sub.add_parser("replay", help="replay an ITF trace on the executive")
     p.add_argument("file")
     p.set_defaults(func=cmd_replay)

@@ -105,6 +105,14 @@ class ScenarioSystem:
     def state_vars(self, i: int) -> Any:
         return self.enc.sv(i)
 
+    def vars_of(self, i: int) -> list[z3.ExprRef]:
+        """Every variable of state i, in declaration order (the same for every i)."""
+        return list(self.enc.sv(i).all_vars().values())
+
+    def step_vars(self, i: int) -> list[z3.ExprRef]:
+        """The selector of transition i."""
+        return list(self.enc.sel(i).fields())
+
     def init(self) -> z3.BoolRef:
         return self.enc.init(self.enc.sv(0))
 

@@ -50,6 +50,8 @@ class Verdict:
     reason: str = ""
     trace: Counterexample | None = None
     seconds: float = 0.0
+    certificate: Any = None
+    """A proved verdict's certificate (proofs/certificate.py), re-checked by two solvers."""
 
     def describe(self) -> str:
         if self.status == HOLDS_TO_DEPTH:

@@ -1,0 +1,79 @@
+"""The provers (proofs/unbounded.py): proved only with a certificate that z3 and yices
+re-check, a tampered certificate is rejected, and no planted bug is ever proved."""
+from __future__ import annotations
+
+import json
+
+import pytest
+import z3
+
+from promisecheck.cli.main import main
+from promisecheck.proofs.certificate import Certificate, check_certificate
+from promisecheck.proofs.system import ScenarioSystem
+from promisecheck.proofs.unbounded import prove
+from promisecheck.scenarios.catalogue import CATALOGUE, entry
+
+
+@pytest.mark.parametrize("engine,prop", [("pdr", "resources_held_exclusively"),
+                                         ("pdr", "lifecycle_legal"),
+                                         ("kind", "resources_held_exclusively")])
+def test_scenario3_is_proved_with_a_checked_certificate(engine, prop):
+    v = prove(entry("scenario3").scenario(), (prop,), engine, budget=120)[prop]
+    assert v.status == "proved", v
+    assert v.certificate is not None and v.certificate.checks == {"z3": "unsat", "yices": "unsat"}, (
+        v.certificate.checks)
+
+
+def test_a_certificate_that_proves_nothing_is_rejected():
+    """`true` is inductive but does not exclude the bad states: both solvers say so."""
+    system = ScenarioSystem(entry("scenario3").scenario())
+    cert = check_certificate(system, Certificate("resources_held_exclusively", z3.BoolVal(True), "test"))
+    assert not cert.confirmed, cert.checks
+    assert cert.checks["z3"].startswith("sat on Inv ⇒ ¬bad_state"), cert.checks
+    assert cert.checks["yices"].startswith("sat on Inv ⇒ ¬bad_state"), cert.checks
+
+
+def test_a_planted_bug_is_violated_with_a_replayed_trace_not_proved():
+    e = entry("bug-promises-at-formulation")
+    v = prove(e.scenario(), ("promise_graph_acyclic",), "pdr", budget=120)["promise_graph_acyclic"]
+    assert v.status == "violated" and v.trace is not None, v
+    assert len(v.trace.steps) == v.depth, (len(v.trace.steps), v.depth)
+
+
+def test_certify_round_trip_and_tampering(tmp_path, capsys):
+    argv = ["check", "scenario3", "--engine", "pdr", "--property", "resources_held_exclusively",
+            "--certificates", str(tmp_path), "--budget", "120"]
+    assert main(argv) == 0, capsys.readouterr()
+    path = tmp_path / "resources_held_exclusively.cert.json"
+    assert main(["certify", str(path)]) == 0, capsys.readouterr()
+    assert "re-checked: proved" in capsys.readouterr().out
+    doc = json.loads(path.read_text())
+    doc["invariant_smt2"] = "(assert true)"
+    bad = tmp_path / "bad.cert.json"
+    bad.write_text(json.dumps(doc))
+    assert main(["certify", str(bad)]) == 4, capsys.readouterr()
+    doc["invariant_smt2"] = "(declare-fun nosuch@0 () Bool) (assert nosuch@0)"
+    bad.write_text(json.dumps(doc))
+    assert main(["certify", str(bad)]) == 3
+    assert "variables this scenario does not have: nosuch@0" in capsys.readouterr().err
+
+
+def test_check_json_is_one_object_per_property(capsys):
+    assert main(["check", "scenario1", "--depth", "3", "--json", "--property", "deadlock_freedom",
+                 "--property", "lifecycle_legal"]) == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines() if line.startswith("{")]
+    assert [(r["property"], r["verdict"], r["depth"]) for r in rows] == [
+        ("deadlock_freedom", "no counterexample up to depth", 3),
+        ("lifecycle_legal", "no counterexample up to depth", 3)], rows
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("engine", ["kind", "pdr"])
+@pytest.mark.parametrize("e", [e for e in CATALOGUE if "violated" in e.expected.values()],
+                         ids=lambda e: e.name)
+def test_no_planted_bug_is_ever_proved(engine, e):
+    bad = tuple(p for p, v in e.expected.items() if v == "violated")
+    for p, v in prove(e.scenario(), bad, engine, budget=60).items():
+        assert v.status in ("violated", "unknown"), (e.name, p, v)
+        if v.status == "violated":
+            assert v.trace is not None, v
