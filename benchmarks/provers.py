@@ -1,0 +1,43 @@
+"""The provers on the catalogue and on Xenonite: verdict and seconds per property.
+
+    python benchmarks/provers.py --engine pdr --budget 300 scenario3 xenonite:2x2
+
+Each property gets its own budget; a row says proved (certificate re-checked by z3 and
+yices), violated (BMC's replayed trace) or unknown with the reason.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+from promisecheck.properties.claims import PROPERTIES
+from promisecheck.proofs.unbounded import prove
+from promisecheck.scenarios.catalogue import entry
+from promisecheck.scenarios.xenonite import xenonite
+
+
+def scenario(name: str):
+    if name.startswith("xenonite:"):
+        r, c = name.split(":")[1].split("x")
+        return xenonite(robots=int(r), containers=int(c))
+    return entry(name).scenario()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("scenarios", nargs="+")
+    ap.add_argument("--engine", default="pdr", choices=("pdr", "kind"))
+    ap.add_argument("--budget", type=float, default=300.0)
+    ap.add_argument("--property", action="append", default=[])
+    args = ap.parse_args()
+    for name in args.scenarios:
+        scn = scenario(name)
+        for p in args.property or PROPERTIES:
+            t0 = time.monotonic()
+            v = prove(scn, (p,), args.engine, budget=args.budget)[p]
+            print(f"{name:<22} {p:<28} {time.monotonic() - t0:7.1f} s  {v.describe()[:110]}",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()
