@@ -305,9 +305,9 @@ def _check_engine_options(args: argparse.Namespace) -> None:
     if args.engine != "bfs":
         _refuse_unless(args.max_states is None,
                        f"--max-states applies to --engine bfs only ({args.engine} stores no states)")
-    if args.engine not in ("kind", "pdr"):
+    if args.engine not in ("kind", "pdr", "auto"):
         _refuse_unless(args.certificates is None,
-                       "--certificates applies to --engine kind or pdr (the provers)")
+                       "--certificates applies to --engine kind, pdr or auto (the provers)")
     if args.certificates is not None:
         _refuse_unless(Path(args.certificates).is_dir(),
                        f"--certificates {args.certificates}: not an existing folder")
@@ -316,6 +316,13 @@ def _check_engine_options(args: argparse.Namespace) -> None:
 def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...]) -> dict:
     """bmc (symbolic, bounded) or bfs (explicit states, for small scenarios), with a progress
     line per depth on stderr."""
+    if args.engine == "auto":
+        from promisecheck.proofs.portfolio import portfolio
+
+        def decided(pr) -> None:
+            print(f"decided {len(props) - len(pr.open)}/{len(props)}  {pr.seconds:7.1f} s  "
+                  f"open: {', '.join(pr.open) or '-'}", file=sys.stderr, flush=True)
+        return portfolio(scn, props, args.depth, args.budget, "pdr", decided)
     if args.engine in ("kind", "pdr"):
         from promisecheck.proofs.unbounded import prove
 
@@ -542,11 +549,11 @@ def _check_parser(sub) -> None:
     p.add_argument("--property", action="append", default=[])
     p.add_argument("--depth", type=_integer(0, MAX_DEPTH), default=30)
     p.add_argument("--budget", type=_seconds, default=None, help="time budget in seconds")
-    p.add_argument("--engine", choices=("bmc", "bfs", "kind", "pdr"), default="bmc",
+    p.add_argument("--engine", choices=("bmc", "bfs", "kind", "pdr", "auto"), default="bmc",
                    help="bmc: bounded SMT (default); bfs: explicit-state search, small scenarios "
                         "only; kind: k-induction up to k = --depth; pdr: IC3/PDR (z3 Spacer). "
                         "kind and pdr prove for all depths, with certificates re-checked by z3 "
-                        "and yices")
+                        "and yices; auto: bmc and pdr side by side, the first definitive answer")
     p.add_argument("--certificates", default=None, metavar="DIR",
                    help="kind/pdr: write each proved property's certificate to DIR/PROPERTY.cert.json")
     p.add_argument("--json", action="store_true",

@@ -77,3 +77,15 @@ def test_no_planted_bug_is_ever_proved(engine, e):
         assert v.status in ("violated", "unknown"), (e.name, p, v)
         if v.status == "violated":
             assert v.trace is not None, v
+
+
+def test_auto_takes_the_first_definitive_answer_of_either_engine():
+    """bmc and pdr in two processes: a planted bug's violation comes from BMC (replayed), the
+    proof of another property from PDR with its certificate parsed back and confirmed."""
+    from promisecheck.proofs.portfolio import portfolio
+    got = portfolio(entry("bug-promises-at-formulation").scenario(),
+                    ("promise_graph_acyclic", "resources_held_exclusively"), 8, 120)
+    acyclic, exclusive = got["promise_graph_acyclic"], got["resources_held_exclusively"]
+    assert acyclic.status == "violated" and acyclic.trace is not None, acyclic
+    assert exclusive.status == "proved", exclusive
+    assert exclusive.certificate.confirmed, exclusive.certificate.checks
