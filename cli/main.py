@@ -250,6 +250,9 @@ def cmd_check(args: argparse.Namespace) -> int:
     scn = _command_scenario(args)
     verdicts = _run_engine(args, scn, props)
     certs = _write_certificates(args, scn, verdicts)
+    if certs:
+        from promisecheck.proofs.certificate import describe_invariant
+        from promisecheck.proofs.system import ScenarioSystem
     if args.json:
         _print_json(args, scn, props, verdicts, certs)
     else:
@@ -258,7 +261,9 @@ def cmd_check(args: argparse.Namespace) -> int:
         for p in props:
             print(f"  {p:<28} {verdicts[p].describe()}")
         for p, path in certs.items():
-            print(f"certificate of {p} written to {path}")
+            print(f"certificate of {p} written to {path}; its invariant, shortest conjuncts first:")
+            for line in describe_invariant(ScenarioSystem(scn), verdicts[p].certificate.invariant, 8):
+                print(f"    {line[:150]}")
     violated = [v for v in verdicts.values() if v.status == VIOLATED]
     if not violated:
         for line in outputs.not_written():
@@ -594,6 +599,8 @@ def cmd_certify(args: argparse.Namespace) -> int:
     system = ScenarioSystem(_replay_scenario(sa, src))
     cert = Certificate(name, read_invariant(system, text, src), str(doc.get("engine")), k)
     check_certificate(system, cert, args.timeout)
+    for line in doc.get("readable") or []:
+        print(f"  invariant: {str(line)[:150]}")
     for solver, answer in cert.checks.items():
         print(f"{solver:<6} {'confirms' if answer == 'unsat' else 'does not confirm'}: {answer}")
     if cert.confirmed:

@@ -177,7 +177,8 @@ def write_certificate(path: str | Path, cert: Certificate, system: UnboundedSyst
         raise InputError("exists; refusing to overwrite it", source=str(out))
     doc = {"format": "promisecheck-certificate", "property": cert.property, "engine": cert.engine,
            "k": cert.k, "scenario_args": scenario_args, "checks": cert.checks,
-           "invariant_smt2": invariant_smt2(system, cert.invariant)}
+           "invariant_smt2": invariant_smt2(system, cert.invariant),
+           "readable": describe_invariant(system, cert.invariant, limit=40)}
     out.write_text(json.dumps(doc, indent=1))
     return out
 
@@ -217,3 +218,72 @@ class CertificateRejected(PromisecheckError):
 
 __all__ = ["Certificate", "check_certificate", "conditions", "shift", "write_certificate",
            "read_invariant", "CertificateRejected", "UnboundedSystem", "smt2_script"]
+
+
+# ---------------------------------------------------------------------------- reading
+_FIELDS = {
+    "phase": "phase({a})", "cycle_start": "cycle_start({a})", "burst_at": "burst_at({a})",
+    "has_goal": "has_goal({a})", "gslot": "goal({a})", "gmode": "mode({a})",
+    "gout": "outcome({a})", "gfat": "formulated_at({a})", "gdat": "dispatched_at({a})",
+    "gpb": "promise_based({a})", "gpfrom": "promised_from({a})", "variant": "plan({a})",
+    "pos": "action({a})", "running": "running({a})", "ends_at": "ends_at({a})",
+    "waiting": "waiting_since({a})"}
+
+
+def readable_name(scn, base: str) -> str:
+    """A state variable's base name in the scenario's terms: agents, goals, resources."""
+    import re
+    agents = scn.agents
+    m = re.fullmatch(r"([a-z_]+?)(\d+)", base)
+    if m and m.group(1) in _FIELDS:
+        return _FIELDS[m.group(1)].format(a=agents[int(m.group(2))])
+    m = re.fullmatch(r"(req|acq|delayed)(\d+)_(.+)", base)
+    if m:
+        word = {"req": "requires", "acq": "acquired", "delayed": "delayed"}[m.group(1)]
+        return f"{word}({agents[int(m.group(2))]}, {m.group(3)})"
+    m = re.fullmatch(r"owner_(.+)", base)
+    if m:
+        return f"owner({m.group(1)})"
+    m = re.fullmatch(r"cand(\d+)_(\d+)", base)
+    if m:
+        return f"sibling({agents[int(m.group(1))]}, {scn.slots[int(m.group(2))].name})"
+    m = re.fullmatch(r"from_(cur|slot|fat)(\d+)_(\d+)", base)
+    if m:
+        return f"from_{m.group(1)}({agents[int(m.group(2))]} → {agents[int(m.group(3))]})"
+    m = re.fullmatch(r"local(\d+)(\(.*\))", base)
+    if m:
+        return f"{agents[int(m.group(1))]}:{m.group(2)}"
+    m = re.fullmatch(r"fact(\(.*\))", base)
+    return m.group(1) if m else base
+
+
+def describe_invariant(system, inv: z3.BoolRef, limit: int = 12) -> list[str]:
+    """The invariant's top-level conjuncts with variables named in the scenario's terms, goal
+    modes, outcomes and phases by name, the `limit` shortest first."""
+    from promisecheck.model.state import Mode, Outcome, Phase
+    scn = system.scn
+    pairs = []
+    for name, var in system.enc.sv(0).all_vars().items():
+        pairs.append((var, z3.Const(readable_name(scn, name), var.sort())))
+    conj = _conjuncts(z3.substitute(inv, *pairs))
+    texts = sorted({_name_codes(" ".join(str(c).split()), Mode, Outcome, Phase) for c in conj},
+                   key=len)
+    return texts[:limit] + ([f"… and {len(texts) - limit} more conjuncts"] if len(texts) > limit else [])
+
+
+def _conjuncts(f: z3.BoolRef) -> list[z3.BoolRef]:
+    return [c for x in f.children() for c in _conjuncts(x)] if z3.is_and(f) else [f]
+
+
+def _name_codes(text: str, *enums) -> str:
+    """`mode(R1) == 5` → `mode(R1) == DISPATCHED` (and outcomes, phases)."""
+    import re
+    table = {"mode": enums[0], "outcome": enums[1], "phase": enums[2]}
+
+    def sub(m: re.Match) -> str:
+        enum = table[m.group(1)]
+        try:
+            return f"{m.group(0)[:m.start(3) - m.start(0)]}{enum(int(m.group(3))).name}"
+        except ValueError:
+            return m.group(0)
+    return re.sub(r"\b(mode|outcome|phase)(\([^)]*\)\s*(?:==|!=)\s*)(\d+)", sub, text)
