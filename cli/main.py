@@ -241,14 +241,17 @@ def planning_summary(record: list[dict], planner: str) -> dict:
 def cmd_check(args: argparse.Namespace) -> int:
     from promisecheck.proofs.bmc import UNKNOWN, VIOLATED
     from promisecheck.properties.claims import PROPERTIES
+    from promisecheck.properties.liveness import LIVENESS_PROPERTIES
+    known = PROPERTIES + LIVENESS_PROPERTIES
     props = tuple(args.property) if args.property else PROPERTIES
     for p in props:
-        _refuse_unless(p in PROPERTIES,
-                       f"unknown property '{p}'; expected one of {', '.join(PROPERTIES)}")
+        _refuse_unless(p in known, f"unknown property '{p}'; expected one of {', '.join(known)}")
     _check_engine_options(args)
     outputs = checked_outputs(args.trace, args.timeline)
     scn = _command_scenario(args)
-    verdicts = _run_engine(args, scn, props)
+    safety = tuple(p for p in props if p in PROPERTIES)
+    verdicts = _run_engine(args, scn, safety) if safety else {}
+    verdicts.update(_run_liveness(args, scn, tuple(p for p in props if p not in PROPERTIES)))
     certs = _write_certificates(args, scn, verdicts)
     if certs:
         from promisecheck.proofs.certificate import describe_invariant
@@ -271,9 +274,21 @@ def cmd_check(args: argparse.Namespace) -> int:
         return EXIT_UNKNOWN if any(v.status == UNKNOWN for v in verdicts.values()) else EXIT_OK
     v = violated[0]
     print("\ncounterexample (replayed on the executive):")
-    shown = Shown(scn, v.trace.states, v.trace.steps, v.property, v.reason)
+    shown = Shown(scn, v.trace.states, v.trace.steps, v.property, v.reason, v.trace.loop)
     report_violation(shown, outputs, _scenario_args(args), wait_for=True)
     return EXIT_VIOLATED
+
+
+def _run_liveness(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...]) -> dict:
+    """Liveness properties, whatever the engine: the explicit search for fair lassos over
+    abstract time (proofs/lasso.py)."""
+    if not props:
+        return {}
+    from promisecheck.proofs.lasso import check_liveness
+    print(f"liveness ({', '.join(props)}): explicit search for fair lassos in abstract time",
+          file=sys.stderr, flush=True)
+    limit = DEFAULT_MAX_STATES if args.max_states is None else args.max_states
+    return check_liveness(scn, props, max_states=limit, budget=args.budget)
 
 
 def _write_certificates(args: argparse.Namespace, scn: Scenario, verdicts: dict) -> dict[str, str]:
@@ -377,6 +392,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from promisecheck.proofs.trace import (
         format_trace,
         read_itf,
+        rederive_lasso,
         rederive_violation,
         replay,
         step_from_itf,
@@ -392,14 +408,24 @@ def cmd_replay(args: argparse.Namespace) -> int:
     steps = [step_from_itf(scn, st["action_taken"], f"states[{i}].action_taken", source=src)
              for i, st in enumerate(states[1:], start=1)]
     rep = replay(scn, steps, states)
-    derived, why = (None, rep.mismatch) if rep.mismatch else rederive_violation(
-        scn, doc["#meta"].get("violation"), rep.states, rep.steps)
+    loop = doc.get("loop")
+    if loop is not None and (type(loop) is not int or not 0 <= loop < len(states)):
+        raise InputError(f"loop must be the index of a state (0..{len(states) - 1}), got {loop!r}",
+                         source=src)
+    recorded = doc["#meta"].get("violation")
+    if rep.mismatch:
+        derived, why = None, rep.mismatch
+    elif loop is not None:
+        derived, why = rederive_lasso(scn, recorded, rep.states, rep.steps, loop)
+    else:
+        derived, why = rederive_violation(scn, recorded, rep.states, rep.steps)
     print(format_trace(scn, rep.states, rep.steps, derived))
     if why:
         print(f"promisecheck: trace rejected: {src}: {why}", file=sys.stderr)
         return EXIT_REJECTED
     print("replayed: every state matches the trace"
-          + ("; the violation is re-derived on the replayed states" if derived else ""))
+          + ("; the violation is re-derived on the replayed states" if derived else "")
+          + (f"; the lasso closes: the last state returns to state {loop}" if loop is not None else ""))
     return EXIT_OK
 
 

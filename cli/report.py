@@ -131,6 +131,7 @@ class Shown:
     steps: Sequence[Step]
     property: str
     message: str
+    loop: int | None = None
 
 
 def report_violation(shown: Shown, outputs: Outputs, scenario_args: dict, *,
@@ -140,16 +141,22 @@ def report_violation(shown: Shown, outputs: Outputs, scenario_args: dict, *,
     from promisecheck.proofs.trace import format_trace, to_itf
     scn, text = shown.scenario, f"{shown.property}: {shown.message}"
     print(format_trace(scn, list(shown.states), list(shown.steps), text, tail=tail))
+    if shown.loop is not None and shown.loop == len(shown.states) - 1:
+        print(f"LASSO: no step is enabled in the last state (t={shown.states[-1].now}): the run "
+              "stays there forever")
+    elif shown.loop is not None:
+        print(f"LASSO: the last state returns to state {shown.loop} (t={shown.states[shown.loop].now}, "
+              f"in abstract time); steps {shown.loop}–{len(shown.steps) - 1} repeat forever")
     if wait_for:
         _print_wait_for(scn, shown.states[-1])
     if outputs.trace is not None:
-        doc = to_itf(scn, list(shown.states), list(shown.steps), text, scenario_args)
+        doc = to_itf(scn, list(shown.states), list(shown.steps), text, scenario_args, shown.loop)
         print(f"trace written to {write_trace(outputs.trace, doc)}")
     if outputs.timeline is not None:
         from promisecheck.cli.timeline import draw_timeline
         from promisecheck.model.simulate import Run
         run = Run(scn, list(shown.states), list(shown.steps), status=f"violates {shown.property}")
-        print(f"timeline written to {draw_timeline(run, outputs.timeline)}")
+        print(f"timeline written to {draw_timeline(run, outputs.timeline, loop=shown.loop)}")
 
 
 def _print_wait_for(scn: Scenario, last: State) -> None:

@@ -22,10 +22,11 @@ def _colour(family: str, known: dict[str, str]) -> str:
 
 
 def draw_timeline(run: Run, path: str | Path, title: str | None = None,
-                  show_promises: bool = True) -> Path:
+                  show_promises: bool = True, loop: int | None = None) -> Path:
     """Write a PNG of the run (into an existing folder: none is created).  A light bar spans
     formulation to dispatch, a solid bar dispatch to the goal's end; the label is the goal,
-    with its outcome when not COMPLETED."""
+    with its outcome when not COMPLETED.  A lasso (`loop`: the state the last one returns
+    to) is shaded from that state's time to the end, with an arrow back."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -61,6 +62,13 @@ def draw_timeline(run: Run, path: str | Path, title: str | None = None,
         ax.plot([t0, valid], [y, y], color="#555555", linewidth=1.2)
         ax.plot([valid], [y], marker="|", color="black")
         ax.text(valid + 0.5, y, f"{agent}: {lit}", fontsize=5, va="center")
+    if loop is not None:
+        t_loop = run.states[loop].now
+        ax.axvspan(t_loop, max(end, t_loop + 0.5), color="#f4d03f", alpha=0.25, zorder=0)
+        ax.annotate("", xy=(t_loop, -0.6), xytext=(max(end, t_loop + 0.5), -0.6),
+                    arrowprops={"arrowstyle": "->", "color": "#b7950b"})
+        ax.text(t_loop, -0.75, f"loop: from t={run.final.now} back to t={t_loop}, forever",
+                fontsize=6, color="#7d6608")
     ax.set_yticks(range(len(rows)), rows)
     ax.invert_yaxis()
     ax.set_xlim(0, end * 1.02)

@@ -145,8 +145,10 @@ def step_to_itf(scn: Scenario, st: Step) -> dict:
 
 
 def to_itf(scn: Scenario, states: Sequence[State], steps: Sequence[Step],
-           violation: str | None = None, scenario_args: dict | None = None) -> dict:
-    """The trace as ITF: each state carries the step that led to it (`action_taken`)."""
+           violation: str | None = None, scenario_args: dict | None = None,
+           loop: int | None = None) -> dict:
+    """The trace as ITF: each state carries the step that led to it (`action_taken`); a lasso
+    sets `loop` to the index of the state the last one returns to (the ITF convention)."""
     out_states = []
     for i, s in enumerate(states):
         rec = {"#meta": {"index": i}, **state_to_itf(scn, s)}
@@ -155,7 +157,7 @@ def to_itf(scn: Scenario, states: Sequence[State], steps: Sequence[Step],
     return {"#meta": {"format": "ITF", "source": "promisecheck", "scenario": scn.name,
                       "scenario_args": scenario_args or {}, "violation": violation},
             "vars": ["now", "ended", "facts", "agents", "locks", "promises", "action_taken"],
-            "states": out_states}
+            "states": out_states, **({} if loop is None else {"loop": loop})}
 
 
 def write_itf(path: str | Path, doc: dict) -> Path:
@@ -296,6 +298,23 @@ def _check_states(states: Any, src: str) -> None:
                              f"this state), got {_short(act)}", source=src)
     if states and states[0]["action_taken"].get("name") != "init":
         raise InputError("states[0].action_taken must be {\"name\": \"init\"}", source=src)
+
+
+def rederive_lasso(scn: Scenario, recorded: str | None, states: list[State],
+                   steps: list[Step], loop: int) -> tuple[str | None, str | None]:
+    """rederive_violation for a lasso (ITF `loop`): the liveness claim re-derived on the
+    replayed prefix and one turn of the cycle (proofs/lasso.py:lasso_violation)."""
+    from promisecheck.proofs.lasso import lasso_violation
+    if recorded is None:
+        return None, "a lasso trace must record the liveness property it violates"
+    name, _, _ = recorded.partition(": ")
+    msg, why = lasso_violation(scn, name, states, steps, loop)
+    if why:
+        return None, why
+    derived = f"{name}: {msg}"
+    if recorded != derived:
+        return derived, f"the recorded violation differs from the re-derived one: {derived}"
+    return recorded, None
 
 
 def rederive_violation(scn: Scenario, recorded: str | None, states: list[State],

@@ -39,6 +39,8 @@ class Counterexample:
     steps: list[Any]
     states: list[Any]
     message: str
+    loop: int | None = None
+    """A lasso: the last state returns (in abstract time) to states[loop] (ITF's `loop`)."""
 
 
 @dataclass

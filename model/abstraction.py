@@ -1,0 +1,88 @@
+"""Abstract time: states that behave the same are equal, so a run that goes on forever
+returns to a state it was in before (a lasso), although `now` only grows.
+
+`abstract_state` makes every time of a state relative to `now` and caps it at ±(C + 1), where
+C is the largest constant the executive compares a time difference with (promise offsets,
+lookaheads, action durations + 1, pending timeouts, the MAINTAIN wait + 1).  A goal
+reference's formulation time keeps its identity only as "is the referenced goal still its
+agent's current goal", the one thing the steps read from it.  Why this is exact for the
+liveness properties (properties/liveness.py) is in docs/liveness.md; tests/test_liveness.py
+checks it on random scenarios: shifting a state in time, or changing a time beyond the cap,
+leaves the abstraction of every successor the same.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+from promisecheck.model.executive import goal_ref
+from promisecheck.model.scenario import Scenario
+from promisecheck.model.state import AgentState, Goal, GoalRef, State, Step
+
+NO_TIME = None
+"""A time the executive holds as -1 ("none")."""
+
+
+def time_cap(scn: Scenario) -> int:
+    """C + 1: beyond this distance from now, no guard or effect tells two times apart."""
+    acts = [act for s in scn.slots for p in s.plans for act in p.actions]
+    consts = [t.offset for s in scn.slots for t in s.promises] + list(scn.lookaheads)
+    consts += [act.duration[1] + 1 for act in acts] + [act.pending_timeout or 0 for act in acts]
+    consts += [d for act in acts for d, _, _ in act.timer_effects]
+    consts.append(scn.options.reformulate_after + 1)
+    return max([abs(c) for c in consts] + [1]) + 1
+
+
+def _rel(t: int, now: int, cap: int) -> int | None:
+    if t < 0:
+        return NO_TIME
+    return max(-cap, min(cap, t - now))
+
+
+def abstract_state(scn: Scenario, s: State) -> State:
+    """`s` with times relative to now and capped; `now` itself becomes 0."""
+    cap = time_cap(scn)
+    agents = tuple(_agent(s, a, ag, cap) for a, ag in enumerate(s.agents))
+    timers = frozenset((_rel(due, s.now, cap), atom, v) for due, atom, v in s.timers)
+    return replace(s, now=0, agents=agents, timers=timers)
+
+
+def _agent(s: State, a: int, ag: AgentState, cap: int) -> AgentState:
+    orphans = frozenset(replace(p, goal=_ref(s, p.goal, cap), valid_at=_rel(p.valid_at, s.now, cap))
+                        for p in ag.orphans)
+    return replace(ag, cycle_start=_rel(ag.cycle_start, s.now, cap),
+                   burst_at=_rel(ag.burst_at, s.now, cap),
+                   goal=None if ag.goal is None else _goal(s, ag.goal, cap), orphans=orphans)
+
+
+def _goal(s: State, g: Goal, cap: int) -> Goal:
+    return replace(g, formulated_at=_rel(g.formulated_at, s.now, cap),
+                   dispatched_at=_rel(g.dispatched_at, s.now, cap),
+                   from_goals=frozenset(_ref(s, r, cap) for r in g.from_goals),
+                   promised_from=_rel(g.promised_from, s.now, cap),
+                   ends_at=_rel(g.ends_at, s.now, cap),
+                   waiting_since=_rel(g.waiting_since, s.now, cap))
+
+
+def _ref(s: State, ref: GoalRef, cap: int) -> GoalRef:
+    """A reference keeps agent and slot; its time becomes 1 if it names the agent's current
+    goal, else 0 (an old instance)."""
+    g = s.agents[ref.agent].goal
+    current = g is not None and goal_ref(ref.agent, g) == ref
+    return GoalRef(ref.agent, ref.slot, int(current))
+
+
+def abstract_step(s: State, step: Step) -> Step:
+    """advance_time's target becomes the jump's length; other steps stay as they are."""
+    if step.name != "advance_time":
+        return step
+    return replace(step, choice=(("to", int(step.arg("to")) - s.now),))
+
+
+def concrete_step(s: State, step: Step) -> Step:
+    """The inverse of `abstract_step` at the concrete state `s`."""
+    if step.name != "advance_time":
+        return step
+    return replace(step, choice=(("to", s.now + int(step.arg("to"))),))
+
+
+__all__ = ["abstract_state", "abstract_step", "concrete_step", "time_cap", "NO_TIME"]
