@@ -42,7 +42,7 @@ from promisecheck.planning.worker import PlannerProcess
 
 def default_pruned_actions(scn: Scenario) -> frozenset[str]:
     """Actions removed from planner plans: Apr-2022 Xenonite deletes `start-machine`
-    (xenonite.md §5.2, cx-semantics.md §7.1); detected by the scenario's source."""
+    (docs/xenonite.md §5.3, docs/cx.md §7.1); detected by the scenario's source."""
     return frozenset({"start-machine"}) if scn.spec.source == "xenonite:apr2022" else frozenset()
 
 

@@ -1,7 +1,7 @@
 """PDDL 2.2 text for one planner call of the CX, and the same problem for unified-planning.
 
 `domain_pddl` writes the scenario's durative actions; `problem_pddl` writes what one agent
-knows when it expands one goal (cx-semantics.md §7.1, §9.1): its view of the facts, every
+knows when it expands one goal (docs/cx.md §7.1, §9.1): its view of the facts, every
 active promise it knows as a timed initial literal, and the goal class's objective.  Time 0
 of the problem is the agent's `now`.  `up_problem` parses this very text with
 unified-planning's PDDLReader (objects the reader would take for predicates renamed, see
@@ -305,7 +305,7 @@ def problem_name(scn: Scenario, state: State, agent: int, slot: Slot) -> str:
 
 def problem_pddl(scn: Scenario, state: State, agent: int, slot: int | Slot,
                  epsilon: float | Fraction | None = None) -> str:
-    """The planning problem of `agent` expanding `slot` in `state` (cx-semantics §9.1).
+    """The planning problem of `agent` expanding `slot` in `state` (docs/cx.md §9.1).
 
     `epsilon` is the planner separation assumed for this problem; PDDL has no field for it,
     so it is written as a comment (and `up_problem` sets it on the UP problem)."""

@@ -20,7 +20,7 @@ PLANNERS: tuple[str, ...] = ("kairos", "aries", "tamer")
 PLANNER_NAMES: tuple[str, ...] = PLANNERS + ("auto",)
 DEFAULT_EPSILON: Mapping[str, Fraction] = {
     "kairos": Fraction(1, 1000), "aries": Fraction(1, 10), "tamer": Fraction(1, 100)}
-"""Each planner's separation ε (cx-semantics.md §9.2); OPTIC/POPF also use 0.001."""
+"""Each planner's separation ε (docs/cx.md §9.2); OPTIC/POPF also use 0.001."""
 VALIDATORS: tuple[str, ...] = ("up", "val")
 """"up": unified-planning's time-triggered validator; "val": KCL VAL with `-t ε`."""
 UP_STATUS: Mapping[str, Status] = {

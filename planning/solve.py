@@ -133,7 +133,7 @@ def sequential_schedule(scn: Scenario, actions: Sequence[ActionInstance | Ground
     """The actions one after another with their PDDL durations, each ε after the previous
     one's end, as a plan for the planner's problem (e.g. a plan-library plan).  Given the
     `state`, an action whose condition waits for a promised literal starts ε after that
-    literal's TIL (cx-semantics §9.2); effects count at the action's end, as in the CX."""
+    literal's TIL (docs/cx.md §9.2); effects count at the action's end, as in the CX."""
     durations = {a.name: Fraction(str(a.pddl_duration)) for a in scn.spec.actions}
     eps, t = Fraction(str(epsilon)), Fraction(0)
     facts, tils = promise_literals(scn, state, agent) if state is not None else (frozenset(), ())

@@ -277,7 +277,7 @@ def test_clean_machine_on_a_promised_ready_machine_dec2021(proc):
 def test_clean_machine_on_a_promised_ready_machine_apr2022(proc):
     """Apr-2022: the machine is still FILLED while START-MACHINE runs (effects at the end).
     With the promise the plan collects after the promised time.  Without it the planner
-    starts the machine itself, and the expander prunes that start-machine (xenonite §5.2)."""
+    starts the machine itself, and the expander prunes that start-machine (docs/xenonite.md §5.3)."""
     scn = xenonite("apr2022", 2, 2)
     s, a, slot = first_commit(scn, simulate(scn, 4), "CLEAN-MACHINE", promise_based=True)
     machine = dict(scn.slots[slot].args)["?machine"]
