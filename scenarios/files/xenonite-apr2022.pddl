@@ -1,0 +1,90 @@
+; The Xenonite domain as the planner sees it (apr2022); durations are the planner's.
+; Simulated duration bounds, failures and timers are declared in xenonite.cx.
+(define (domain xenonite-apr2022)
+  (:requirements :typing :durative-actions :timed-initial-literals :negative-preconditions :equality)
+  (:types robot container location machine machine-state material - object)
+  (:constants BASE CONTAINER-DEPOT REGOLITH-MINE1 REGOLITH-MINE2 MACHINE1-INPUT MACHINE1-OUTPUT MACHINE2-INPUT MACHINE2-OUTPUT STORAGE-INPUT - location
+    IDLE FILLED OPERATING READY - machine-state
+    REGOLITH PROCESSITE XENONITE BYPRODUCT - material)
+  (:predicates
+    (self ?x1 - robot)
+    (ready ?x1 - robot)
+    (robot-at ?x1 - robot ?x2 - location)
+    (robot-carries ?x1 - robot ?x2 - container)
+    (robot-can-carry ?x1 - robot)
+    (container-at ?x1 - container ?x2 - location)
+    (container-filled ?x1 - container ?x2 - material)
+    (container-can-be-filled ?x1 - container)
+    (machine-in-state ?x1 - machine ?x2 - machine-state)
+    (machine-for-material ?x1 - machine ?x2 - material)
+    (machine-makes-material ?x1 - machine ?x2 - material)
+    (location-is-mine ?x1 - location)
+    (location-part-of-machine ?x1 - location ?x2 - machine)
+    (location-is-machine ?x1 - location)
+    (location-is-machine-input ?x1 - location)
+    (location-is-machine-output ?x1 - location)
+    (location-is-free ?x1 - location)
+    (location-is-spacious ?x1 - location)
+    (location-is-small ?x1 - location)
+    (storage-is-full))
+  (:durative-action move
+    :parameters (?r - robot ?l1 - location ?l2 - location)
+    :duration (= ?duration 20)
+    :condition (and (at start (self ?r)) (at start (location-is-small ?l1)) (at start (location-is-small ?l2)) (at start (robot-at ?r ?l1)) (at start (location-is-free ?l2)))
+    :effect (and (at start (not (robot-at ?r ?l1))) (at start (not (location-is-free ?l2))) (at end (robot-at ?r ?l2)) (at end (location-is-free ?l1))))
+  (:durative-action move-to-plaza
+    :parameters (?r - robot ?l1 - location ?l2 - location)
+    :duration (= ?duration 20)
+    :condition (and (at start (self ?r)) (at start (location-is-small ?l1)) (at start (location-is-spacious ?l2)) (at start (robot-at ?r ?l1)))
+    :effect (and (at start (not (robot-at ?r ?l1))) (at end (robot-at ?r ?l2)) (at end (location-is-free ?l1))))
+  (:durative-action move-from-plaza
+    :parameters (?r - robot ?l1 - location ?l2 - location)
+    :duration (= ?duration 20)
+    :condition (and (at start (self ?r)) (at start (location-is-spacious ?l1)) (at start (location-is-small ?l2)) (at start (robot-at ?r ?l1)) (at start (location-is-free ?l2)))
+    :effect (and (at start (not (robot-at ?r ?l1))) (at end (robot-at ?r ?l2))))
+  (:durative-action move-plaza-plaza
+    :parameters (?r - robot ?l1 - location ?l2 - location)
+    :duration (= ?duration 20)
+    :condition (and (at start (self ?r)) (at start (location-is-spacious ?l1)) (at start (location-is-spacious ?l2)) (at start (robot-at ?r ?l1)))
+    :effect (and (at start (not (robot-at ?r ?l1))) (at end (robot-at ?r ?l2))))
+  (:durative-action collect-regolith
+    :parameters (?r - robot ?mine - location ?c - container)
+    :duration (= ?duration 2)
+    :condition (and (at start (self ?r)) (at start (location-is-mine ?mine)) (over all (robot-at ?r ?mine)) (at start (robot-carries ?r ?c)) (at start (container-can-be-filled ?c)))
+    :effect (and (at start (not (container-can-be-filled ?c))) (at end (container-filled ?c REGOLITH))))
+  (:durative-action pick-container
+    :parameters (?r - robot ?c - container)
+    :duration (= ?duration 2)
+    :condition (and (at start (self ?r)) (over all (robot-at ?r CONTAINER-DEPOT)) (at start (robot-can-carry ?r)) (at start (container-at ?c CONTAINER-DEPOT)))
+    :effect (and (at start (not (robot-can-carry ?r))) (at start (not (container-at ?c CONTAINER-DEPOT))) (at end (robot-carries ?r ?c))))
+  (:durative-action put-container
+    :parameters (?r - robot ?c - container ?side - location)
+    :duration (= ?duration 2)
+    :condition (and (at start (self ?r)) (over all (robot-at ?r ?side)) (at start (robot-carries ?r ?c)))
+    :effect (and (at start (not (robot-carries ?r ?c))) (at end (robot-can-carry ?r)) (at end (container-at ?c ?side))))
+  (:durative-action put-regolith
+    :parameters (?r - robot ?side - location ?machine - machine ?c - container)
+    :duration (= ?duration 2)
+    :condition (and (at start (self ?r)) (at start (location-part-of-machine ?side ?machine)) (at start (location-is-machine-input ?side)) (at start (machine-in-state ?machine IDLE)) (over all (robot-at ?r ?side)) (at start (robot-carries ?r ?c)) (at start (container-filled ?c REGOLITH)) (at start (machine-for-material ?machine REGOLITH)))
+    :effect (and (at start (not (container-filled ?c REGOLITH))) (at start (not (machine-in-state ?machine IDLE))) (at end (container-can-be-filled ?c)) (at end (machine-in-state ?machine FILLED))))
+  (:durative-action put-processite
+    :parameters (?r - robot ?side - location ?machine - machine ?c - container)
+    :duration (= ?duration 2)
+    :condition (and (at start (self ?r)) (at start (location-part-of-machine ?side ?machine)) (at start (location-is-machine-input ?side)) (at start (machine-in-state ?machine IDLE)) (over all (robot-at ?r ?side)) (at start (robot-carries ?r ?c)) (at start (container-filled ?c PROCESSITE)) (at start (machine-for-material ?machine PROCESSITE)))
+    :effect (and (at start (not (container-filled ?c PROCESSITE))) (at start (not (machine-in-state ?machine IDLE))) (at end (container-can-be-filled ?c)) (at end (machine-in-state ?machine FILLED))))
+  (:durative-action collect-processite
+    :parameters (?r - robot ?machine - machine ?output - location ?c - container)
+    :duration (= ?duration 2)
+    :condition (and (at start (self ?r)) (at start (location-is-machine-output ?output)) (at start (machine-in-state ?machine READY)) (over all (robot-at ?r ?output)) (at start (robot-carries ?r ?c)) (at start (container-can-be-filled ?c)) (at start (machine-makes-material ?machine PROCESSITE)))
+    :effect (and (at start (not (container-can-be-filled ?c))) (at start (not (machine-in-state ?machine READY))) (at end (container-filled ?c PROCESSITE)) (at end (machine-in-state ?machine IDLE))))
+  (:durative-action collect-xenonite
+    :parameters (?r - robot ?machine - machine ?output - location ?c - container)
+    :duration (= ?duration 2)
+    :condition (and (at start (self ?r)) (at start (location-is-machine-output ?output)) (at start (machine-in-state ?machine READY)) (over all (robot-at ?r ?output)) (at start (robot-carries ?r ?c)) (at start (container-can-be-filled ?c)) (at start (machine-makes-material ?machine XENONITE)))
+    :effect (and (at start (not (container-can-be-filled ?c))) (at start (not (machine-in-state ?machine READY))) (at end (container-filled ?c XENONITE)) (at end (machine-in-state ?machine IDLE))))
+  (:durative-action start-machine
+    :parameters (?m - machine)
+    :duration (= ?duration 15)
+    :condition (and (at start (machine-in-state ?m FILLED)))
+    :effect (and (at start (not (machine-in-state ?m FILLED))) (at end (machine-in-state ?m READY))))
+)
