@@ -30,7 +30,11 @@ def _scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
     from promisecheck.scenarios.catalogue import entry
     from promisecheck.scenarios.xenonite import xenonite, xenonite_spec
     from promisecheck.model.scenario import compile_scenario
-    if args.scenario == "xenonite":
+    from promisecheck.scenarios.resolve import resolve_spec
+    spec = resolve_spec(args, promises)   # a scenario file, or None for a built-in name
+    if spec is not None:
+        opts = spec.options
+    elif args.scenario == "xenonite":
         spec = xenonite_spec(args.configuration, args.robots, args.containers, promises)
         opts = spec.options
     else:
@@ -49,7 +53,8 @@ def _scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
 
 
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", help="xenonite, or a catalogue scenario (promisecheck catalogue)")
+    p.add_argument("scenario", help="a scenario file (FILE.cx), xenonite, or a catalogue "
+                   "scenario (promisecheck catalogue)")
     p.add_argument("--configuration", default="apr2022", choices=("apr2022", "dec2021"))
     p.add_argument("--robots", type=int, default=3)
     p.add_argument("--containers", type=int, default=5)
@@ -65,7 +70,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     results = {}
     runs = {}
     for label, promises in (("with_promises", True), ("without_promises", False)):
-        if args.scenario != "xenonite" and not promises:
+        from promisecheck.scenarios.resolve import is_scenario_file
+        if args.scenario != "xenonite" and not is_scenario_file(args.scenario) and not promises:
             continue
         scn = _scenario(args, promises)
         record: list[dict] = []
@@ -203,8 +209,10 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
 
 
 def _scenario_args(args: argparse.Namespace) -> dict:
-    return {k: getattr(args, k, None) for k in ("scenario", "configuration", "robots", "containers",
-                                                 "semantics", "pending_timeout", "no_timeouts")}
+    from promisecheck.scenarios.resolve import file_meta
+    return {**{k: getattr(args, k, None) for k in ("scenario", "configuration", "robots", "containers",
+                                                    "semantics", "pending_timeout", "no_timeouts")},
+            **file_meta(args)}
 
 
 # ------------------------------------------------------------------------------------ replay
@@ -226,6 +234,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
     src = args.file
     doc = read_itf(src)
     scn = _replay_scenario(doc["#meta"].get("scenario_args") or {}, src)
+    from promisecheck.scenarios.resolve import changed_note
+    note = changed_note(doc["#meta"].get("scenario_args") or {})
+    if note:
+        print(f"promisecheck: {src}: {note}", file=sys.stderr)
     states = doc["states"]
     if not states:
         print(f"promisecheck: trace rejected: {src}: it has no states; state 0 must be the "
@@ -276,8 +288,9 @@ def _replay_namespace(sa: dict) -> argparse.Namespace:
             raise InputError(f"{key} must be one of {', '.join(choices)}, got {sa[key]!r}")
     def given(key: str, default: object) -> object:
         return default if sa.get(key) is None else sa[key]
-    xen = given("scenario", "xenonite") == "xenonite"
-    return argparse.Namespace(scenario=given("scenario", "xenonite"),
+    from promisecheck.scenarios.resolve import is_scenario_file
+    xen = given("scenario", "xenonite") == "xenonite" or is_scenario_file(sa.get("scenario_file"))
+    return argparse.Namespace(scenario=sa.get("scenario_file") or given("scenario", "xenonite"),
                               configuration=given("configuration", "apr2022") if xen else None,
                               robots=given("robots", 3) if xen else None,
                               containers=given("containers", 5) if xen else None,
@@ -413,6 +426,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=".")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.set_defaults(func=cmd_pddl)
+    from promisecheck.cli.scenario_files import add_commands
+    add_commands(sub)
     p = sub.add_parser("catalogue", help="list the named scenarios and expected verdicts")
     p.set_defaults(func=cmd_catalogue)
     p = sub.add_parser("finding", help="reproduce a Xenonite finding and show its replayed trace")

@@ -50,6 +50,7 @@ class Loaded:
     parameters: Mapping[str, Value]
     catalogue: CatalogueInfo | None = None
     positions: Mapping[str, Sx] = field(default_factory=dict)
+    files: tuple[str, ...] = ()
 
 
 def file_hash(paths: list[str]) -> str:
@@ -71,8 +72,9 @@ def load(path: str, parameters: Mapping[str, object] | None = None, *,
     clauses, env, name, cat = _resolve(top, path, parameters or {}, files)
     b = _Builder(path, env, clauses)
     spec = b.build(name, promises)
+    files += b.files
     return Loaded(spec, path, file_hash(files), dict(env.values), _catalogue(cat, env),
-                  b.positions)
+                  b.positions, tuple(files))
 
 
 def _scenario_form(forms: list[Sx], shown: str) -> Sx:
@@ -113,7 +115,7 @@ def _resolve(top: Sx, path: str, given: Mapping[str, object], files: list[str]
         parent = _scenario_form(read_file(parent_path, _shown(parent_path)), _shown(parent_path))
         clauses = [c for c in parent.items[2:] if c.head not in ("catalogue", "extends")]
         for c in clauses:
-            if not c.is_list or c.head not in CLAUSES or c.head in ("extends", "set"):
+            if not c.is_list or c.head in ("extends", "set"):
                 raise c.error("a scenario that is extended may not itself extend or set")
     else:
         clauses = [c for c in own if c.head not in ("set", "catalogue")]
@@ -132,7 +134,7 @@ def _shown(path: str) -> str:
 def _relative(base: str, clause: Sx, what: str) -> str:
     if len(clause.items) != 2 or not clause.items[1].quoted:
         raise clause.error(f'expected ({what} "FILE")')
-    p = os.path.join(os.path.dirname(base), clause.items[1].text)
+    p = os.path.join(os.path.dirname(clause.source), clause.items[1].text)
     if not os.path.isfile(p):
         raise clause.items[1].error(f"expected an existing file, {p} does not exist")
     return p
@@ -240,6 +242,7 @@ class _Builder:
     def __init__(self, path: str, env: Env, clauses: list[Sx]) -> None:
         self.path, self.env = path, env
         self.positions: dict[str, Sx] = {}
+        self.files: list[str] = []
         self.clauses: list[Sx] = []
         seen: dict[str, Sx] = {}
         for c in clauses:
@@ -261,8 +264,9 @@ class _Builder:
         top = self.clauses[0] if self.clauses else name
         if "domain" not in self.first:
             raise top.error('expected a (domain "FILE.pddl") clause')
-        self.dom = read_domain(_relative(self.path, self.first["domain"], "domain"),
-                               _shown(_relative(self.path, self.first["domain"], "domain")))
+        dom_path = _relative(self.path, self.first["domain"], "domain")
+        self.files.append(dom_path)
+        self.dom = read_domain(dom_path, _shown(dom_path))
         self.objects = self._objects()
         preds = self._predicates()
         self.resources = self._resources()
@@ -302,6 +306,7 @@ class _Builder:
         known_types = set(self.dom.types) | {"object"}
         if "problem" in self.first:
             p = _relative(self.path, self.first["problem"], "problem")
+            self.files.append(p)
             self.problem = read_problem(p, _shown(p))
             pairs = self.problem.objects
         else:
@@ -319,18 +324,20 @@ class _Builder:
         for o, t in pairs:
             if o.is_list:
                 raise o.error("expected an object name, got a list")
-            if o.text in self.obj_type:
+            name = o.text.upper()    # PDDL names are case-insensitive; objects are upper case
+            if name in self.obj_type:
                 raise o.error(f"duplicate object '{o.text}'")
             if t not in known_types:
                 raise o.error(f"unknown type '{t}' for object {o.text}")
-            self.obj_type[o.text] = t
-            out.setdefault(t, []).append(o.text)
-        for c, t in self.dom.constants.items():
+            self.obj_type[name] = t
+            out.setdefault(t, []).append(name)
+        for c0, t in self.dom.constants.items():
+            c = c0.upper()
             if c not in self.obj_type:
                 self.obj_type[c] = t
                 out.setdefault(t, []).append(c)
             elif self.obj_type[c] != t:
-                raise self.dom.constant_nodes[c].error(
+                raise self.dom.constant_nodes[c0].error(
                     f"constant {c} is a {t} here but a {self.obj_type[c]} in the scenario")
         for t in list(out):     # objects of a subtype are objects of its parents too
             parent = self.dom.types.get(t, "object")
@@ -344,20 +351,20 @@ class _Builder:
         local: set[str] = set()
         clause = self.first.get("local-predicates")
         for n in (clause.items[1:] if clause is not None else ()):
-            if n.is_list or n.text not in self.dom.predicates:
+            if n.is_list or n.text.lower() not in self.dom.predicates:
                 raise n.error(f"unknown predicate '{to_text(n)}' in local-predicates; the "
                               f"domain declares: {', '.join(self.dom.predicates)}")
-            local.add(n.text)
+            local.add(n.text.lower())
         return tuple(PredicateSpec(p, t, p not in local) for p, t in self.dom.predicates.items())
 
     def _resources(self) -> set[str]:
         clause = self.first.get("resources")
         out: set[str] = set()
         for n in (clause.items[1:] if clause is not None else ()):
-            if n.is_list or (n.text not in self.objects and n.text not in self.obj_type):
+            if n.is_list or (n.text not in self.objects and n.text.upper() not in self.obj_type):
                 raise n.error(f"expected a type or an object that goals may lock, got "
                               f"'{to_text(n)}'")
-            out |= set(self.objects.get(n.text, ())) | ({n.text} & set(self.obj_type))
+            out |= set(self.objects.get(n.text, ())) | ({n.text.upper()} & set(self.obj_type))
         return out
 
     # ---------------------------------------------------------------- formulas
@@ -365,24 +372,25 @@ class _Builder:
         """A variable in scope or a declared object, of a type below `want`."""
         if n.is_list:
             raise n.error(f"expected a variable or an object in {where}, got a list")
+        name = n.text.lower() if n.text.startswith("?") else n.text.upper()
         if n.text.startswith("?"):
-            if n.text not in scope:
+            if name not in scope:
                 raise n.error(f"unknown variable {n.text} in {where}; in scope: "
                               f"{', '.join(scope) or 'none'}")
-            have = scope[n.text]
+            have = scope[name]
         else:
-            if n.text not in self.obj_type:
+            if name not in self.obj_type:
                 raise n.error(f"unknown object '{n.text}' in {where}")
-            have = self.obj_type[n.text]
+            have = self.obj_type[name]
         if want is not None and not self.dom.is_subtype(have, want):
             raise n.error(f"type mismatch in {where}: {n.text} is a {have}, expected a {want}")
-        return n.text
+        return name
 
     def atom(self, n: Sx, scope: Mapping[str, str], where: str) -> tuple[str, tuple[str, ...]]:
         if not n.is_list or not n.items or n.items[0].is_list:
             raise n.error(f"expected an atom (predicate term...) in {where}, got "
                           f"{'()' if n.is_list else repr(n.text)}")
-        p = n.items[0].text
+        p = n.items[0].text.lower()
         if p not in self.dom.predicates:
             raise n.items[0].error(f"unknown predicate '{p}' in {where}; the domain declares: "
                                    f"{', '.join(self.dom.predicates)}")
@@ -426,7 +434,7 @@ class _Builder:
             for v, t in typed_list(n.items[1], list(n.items[1].items), True):
                 if t not in self.objects and t != "object":
                     raise v.error(f"unknown type '{t}' for {v.text}")
-                inner[v.text] = t
+                inner[v.text.lower()] = t
             self._check_formula(n.items[2], inner, where)
         elif h == "=":
             if len(n.items) != 3:
@@ -512,7 +520,7 @@ class _Builder:
         for v, t in a.params:
             if t not in self.objects and t != "object" and t not in self.dom.types:
                 raise v.error(f"unknown type '{t}' for {v.text} in {where}")
-            scope[v.text] = t
+            scope[v.text.lower()] = t
         conds = tuple(ConditionSpec(w, self.formula(f, scope, where)) for w, f in a.conditions)
         effects = []
         for pos, at_start, atom_node in a.effects:
@@ -546,7 +554,7 @@ class _Builder:
         if duration is None:
             raise (c or a.name).error(f"{where}: the PDDL duration {a.duration} is not whole "
                                       "seconds; give (duration MIN MAX) in the scenario")
-        return ActionSpec(a.name.text, tuple((v.text, t) for v, t in a.params), conds,
+        return ActionSpec(a.name.text, tuple((v.text.lower(), t) for v, t in a.params), conds,
                           tuple(effects), duration, pddl, may_fail, timeout, tuple(timers))
 
     def _seconds(self, n: Sx) -> float:
@@ -611,10 +619,10 @@ class _Builder:
             for v, t in typed_list(one["parameters"], list(one["parameters"].items[1:]), True):
                 if t not in self.objects and t != "object":
                     raise v.error(f"unknown type '{t}' for {v.text} in {where}")
-                if v.text in scope:
+                if v.text.lower() in scope:
                     raise v.error(f"duplicate parameter {v.text} in {where}")
-                scope[v.text] = t
-                params.append((v.text, t))
+                scope[v.text.lower()] = t
+                params.append((v.text.lower(), t))
         family = one["family"].items[1].text if "family" in one and len(one["family"].items) == 2 else name
         fixed = []
         for f in (one["fixed"].items[1:] if "fixed" in one else ()):
@@ -735,3 +743,30 @@ def replace_items(node: Sx, items: tuple[Sx, ...]) -> Sx:
 def _no_lookahead(g: GoalClassSpec) -> GoalClassSpec:
     from dataclasses import replace
     return replace(g, lookahead=0)
+
+
+def _head_forms(path: str) -> tuple[Sx, list[str]]:
+    """The scenario form of a file and the files it names (itself, extends, domain, problem),
+    without checking anything else."""
+    top = _scenario_form(read_file(path, _shown(path)), _shown(path))
+    files = [path]
+    ext = [c for c in top.items[2:] if c.head == "extends"]
+    if ext:
+        files.append(_relative(path, ext[0], "extends"))
+    return top, files
+
+
+def parameter_names(path: str) -> frozenset[str]:
+    """The parameters a file declares (its own, or those of the file it extends)."""
+    top, files = _head_forms(path)
+    forms = list(top.items[2:])
+    if len(files) > 1:
+        forms += list(_scenario_form(read_file(files[1], _shown(files[1])),
+                                     _shown(files[1])).items[2:])
+    return frozenset(c.items[1].text for c in forms
+                     if c.head == "parameter" and len(c.items) > 1)
+
+
+def files_read(path: str, parameters: Mapping[str, object] | None = None) -> list[str]:
+    """Every file loading `path` reads, in order (for the hash a trace records)."""
+    return list(load(path, parameters).files)
