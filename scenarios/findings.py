@@ -16,8 +16,8 @@ from promisecheck.model.errors import InputError
 from promisecheck.model.scenario import Scenario, compile_scenario
 from promisecheck.model.simulate import simulate
 from promisecheck.model.state import State, Step
-from promisecheck.scenarios.xenonite import xenonite_spec
 from promisecheck.properties.claims import claim_kinds, violation_at
+from promisecheck.scenarios.xenonite import xenonite_spec
 
 
 @dataclass(frozen=True)

@@ -14,11 +14,19 @@ from typing import Mapping
 from promisecheck.model.errors import InputError
 from promisecheck.model.formula import parse_formula
 from promisecheck.model.scenario import (
-    ActionSpec, AgentSpec, ConditionSpec, EffectSpec, GoalClassSpec, Options, PlanSpec,
-    PredicateSpec, PromiseSpec, ScenarioSpec,
+    ActionSpec,
+    AgentSpec,
+    ConditionSpec,
+    EffectSpec,
+    GoalClassSpec,
+    Options,
+    PlanSpec,
+    PredicateSpec,
+    PromiseSpec,
+    ScenarioSpec,
 )
 from promisecheck.scenarios.macros import INT, Env, Value, expand, expand_one, whole
-from promisecheck.scenarios.pddl_domain import PDomain, read_domain, read_problem, typed_list
+from promisecheck.scenarios.pddl_domain import read_domain, read_problem, typed_list
 from promisecheck.scenarios.sexpr import Sx, read_file, to_text
 
 CLAUSES = ("domain", "problem", "parameter", "let", "objects", "local-predicates", "resources",
@@ -73,6 +81,7 @@ def load(path: str, parameters: Mapping[str, object] | None = None, *,
     b = _Builder(path, env, clauses)
     spec = b.build(name, promises)
     files += b.files
+    b.positions.update({f"predicate {k}": v for k, v in b.dom.predicate_nodes.items()})
     return Loaded(spec, path, file_hash(files), dict(env.values), _catalogue(cat, env),
                   b.positions, tuple(files))
 
@@ -98,8 +107,7 @@ def _resolve(top: Sx, path: str, given: Mapping[str, object], files: list[str]
     own = list(top.items[2:])
     for c in own:
         if not c.is_list or c.head not in CLAUSES + ("for", "by", "if"):
-            raise c.error(f"expected a clause ({', '.join(CLAUSES)}), got "
-                          f"{'a list' if c.is_list else repr(c.text)}")
+            raise c.error(f"expected a clause ({', '.join(CLAUSES)}), got {_shown_head(c)}")
     ext = [c for c in own if c.head == "extends"]
     sets = {c.items[1].text: c for c in own if c.head == "set" and len(c.items) > 1}
     cat = next((c for c in own if c.head == "catalogue"), None)
@@ -125,6 +133,12 @@ def _resolve(top: Sx, path: str, given: Mapping[str, object], files: list[str]
     env = _parameters(clauses, sets, given)
     name = expand_one(top.items[1], env)
     return clauses, env, name, cat
+
+
+def _shown_head(x: Sx) -> str:
+    if not x.is_list:
+        return repr(x.text)
+    return f"({x.head} ...)" if x.head else "a list without a name"
 
 
 def _shown(path: str) -> str:
@@ -251,7 +265,7 @@ class _Builder:
             for x in expand(c, env):
                 if not x.is_list or x.head not in CLAUSES or x.head in ("extends", "set"):
                     raise x.error(f"expected a clause ({', '.join(CLAUSES)}), got "
-                                  f"{'a list' if x.is_list else repr(x.text)}")
+                                  f"{_shown_head(x)}")
                 if x.head in ONCE and x.head in seen:
                     raise x.error(f"duplicate clause '{x.head}' (first at line "
                                   f"{seen[x.head].line})")
@@ -643,6 +657,8 @@ class _Builder:
         resources = tuple(self._resource(r, scope, where)
                           for r in (one["resources"].items[1:] if "resources" in one else ()))
         proms = tuple(self._promise(p, scope, where) for p in opts.get("promise", ()))
+        for i, p in enumerate(opts.get("promise", ())):
+            self.positions[f"promise {name} {i}"] = p
         plans = tuple(self._plan(p, scope, where) for p in opts.get("plan", ()))
         if not plans and "expand-with-planner" not in one:
             raise c.error(f"expected (plan ...) entries or (expand-with-planner) in {where}")
