@@ -1,0 +1,33 @@
+; A print cell: robots bring spools to a 3D printer and collect printed parts.
+(define (domain print-cell)
+  (:requirements :typing :durative-actions :negative-preconditions)
+  (:types robot printer spool part place - object)
+  (:constants DOCK BAY - place)
+  (:predicates
+    (robot-at ?r - robot ?p - place)
+    (has-spool ?r - robot ?s - spool)
+    (printer-empty ?m - printer)
+    (printer-loaded ?m - printer)
+    (part-wanted ?x - part)
+    (part-printed ?x - part)
+    (can-load ?r - robot)
+    (can-print ?r - robot))
+  (:durative-action move
+    :parameters (?r - robot ?from - place ?to - place)
+    :duration (= ?duration 3)
+    :condition (and (at start (robot-at ?r ?from)))
+    :effect (and (at start (not (robot-at ?r ?from))) (at end (robot-at ?r ?to))))
+  (:durative-action load-printer
+    :parameters (?r - robot ?m - printer ?s - spool)
+    :duration (= ?duration 6)
+    :condition (and (over all (robot-at ?r BAY)) (at start (has-spool ?r ?s))
+                    (at start (printer-empty ?m)))
+    :effect (and (at start (not (printer-empty ?m))) (at start (not (has-spool ?r ?s)))
+                 (at end (printer-loaded ?m))))
+  (:durative-action print-part
+    :parameters (?r - robot ?m - printer ?x - part)
+    :duration (= ?duration 8)
+    :condition (and (over all (robot-at ?r BAY)) (at start (printer-loaded ?m))
+                    (at start (part-wanted ?x)))
+    :effect (and (at start (not (part-wanted ?x))) (at end (not (printer-loaded ?m)))
+                 (at end (printer-empty ?m)) (at end (part-printed ?x)))))
