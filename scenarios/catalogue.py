@@ -48,6 +48,7 @@ def mini_parameters(k: Mini) -> dict[str, object]:
     """The file parameters for these knobs (options are applied to the spec afterwards)."""
     out: dict[str, object] = {f.name.replace("_", "-"): getattr(k, f.name)
                               for f in dataclasses.fields(k) if f.name != "options"}
+    out["robot-names"] = out.pop("robots")   # not "robots": the command line's --robots is a count
     for key in ("clean-needs-machine", "start-may-fail"):
         out[key] = "yes" if out[key] else "no"
     return out
