@@ -235,7 +235,8 @@ def _catalogue(c: Sx | None, env: Env) -> CatalogueInfo | None:
             slow = True
         elif h == "expect":
             for e in o.items[1:]:
-                if not e.is_list or len(e.items) != 2 or e.items[1].text not in ("holds", "violated"):
+                if not e.is_list or len(e.items) != 2 or \
+                        e.items[1].text not in ("holds", "violated"):
                     raise e.error("expected (PROPERTY holds|violated)")
                 expected[_property(e.items[0], PROPERTIES)] = e.items[1].text
         else:
@@ -548,7 +549,8 @@ class _Builder:
         for o in (c.items[2:] if c is not None else ()):
             h = o.head
             if h == "duration" and len(o.items) == 3:
-                lo, hi = whole(o.items[1], "a minimum duration"), whole(o.items[2], "a maximum duration")
+                lo = whole(o.items[1], "a minimum duration")
+                hi = whole(o.items[2], "a maximum duration")
                 if lo < 0 or hi < lo:
                     raise o.error(f"expected duration bounds 0 <= MIN <= MAX, got {lo} {hi}")
                 duration = (lo, hi)
@@ -637,7 +639,11 @@ class _Builder:
                     raise v.error(f"duplicate parameter {v.text} in {where}")
                 scope[v.text.lower()] = t
                 params.append((v.text.lower(), t))
-        family = one["family"].items[1].text if "family" in one and len(one["family"].items) == 2 else name
+        family = name
+        if "family" in one:
+            if len(one["family"].items) != 2 or one["family"].items[1].is_list:
+                raise one["family"].error("expected (family NAME)")
+            family = one["family"].items[1].text
         fixed = []
         for f in (one["fixed"].items[1:] if "fixed" in one else ()):
             if not f.is_list or len(f.items) != 2:
@@ -649,7 +655,8 @@ class _Builder:
             fb = one["formulated-by"]
             if len(fb.items) != 2:
                 raise fb.error("expected (formulated-by ?param) or (formulated-by any)")
-            robot = None if fb.items[1].text == "any" else self.term(fb.items[1], scope, None, where)
+            robot = (None if fb.items[1].text == "any"
+                     else self.term(fb.items[1], scope, None, where))
         pre = self._formula_clause("precondition", scope, True, c, where)
         obj = self._formula_clause("objective", scope, False, c, where)
         bind = self._formula_clause("bindings", scope, False, c, where)

@@ -123,7 +123,8 @@ def _for(node: Sx, env: Env) -> list[Sx]:
         raise node.error("expected (for ((?v item...) ...) form...)")
     columns = []
     for b in node.items[1].items:
-        if not b.is_list or not b.items or b.items[0].is_list or not b.items[0].text.startswith("?"):
+        if not b.is_list or not b.items or b.items[0].is_list \
+                or not b.items[0].text.startswith("?"):
             raise b.error("expected (?variable item...)")
         columns.append((b.items[0].text, [x.text for x in _args(b, env)]))
     out: list[Sx] = []

@@ -118,7 +118,8 @@ def _section(dom: PDomain, sec: Sx) -> None:
             if not p.head:
                 raise p.error("expected a predicate (name ?x - type ...)")
             _unique(dom.predicate_nodes, p.items[0], "predicate")
-            dom.predicates[p.head.lower()] = tuple(t for _, t in typed_list(p, list(p.items[1:]), True))
+            params = typed_list(p, list(p.items[1:]), True)
+            dom.predicates[p.head.lower()] = tuple(t for _, t in params)
         return
     if kind in (":durative-action", ":action"):
         a = _action(sec, kind == ":durative-action")

@@ -14,7 +14,6 @@ import pytest
 from promisecheck.cli.main import main
 from promisecheck.model.scenario import compile_scenario
 from promisecheck.scenarios import catalogue
-from promisecheck.scenarios.loader import load
 from promisecheck.scenarios.xenonite import xenonite_file, xenonite_spec
 
 REF = Path(__file__).parent / "reference"
@@ -147,12 +146,15 @@ def test_pddl_of_a_file(tmp_path, capsys):
 def test_lint_warns_about_unused_and_unproducible(tmp_path, capsys):
     from promisecheck.cli.scenario_files import starter_text
     scenario, domain = starter_text("d.pddl")
-    domain = domain.replace("(hand-free ?r - robot))", "(hand-free ?r - robot) (broken ?r - robot)\n"
+    domain = domain.replace("(hand-free ?r - robot))",
+                            "(hand-free ?r - robot) (broken ?r - robot)\n"
                             "    (jammed ?r - robot) (spare ?r - robot) (idle-flag ?r - robot))")
-    domain = domain.replace("  (:durative-action drop", "  (:durative-action jam :parameters (?r - robot)\n"
+    domain = domain.replace("  (:durative-action drop",
+                            "  (:durative-action jam :parameters (?r - robot)\n"
                             "    :duration (= ?duration 1) :condition (at start (spare ?r))\n"
                             "    :effect (at end (jammed ?r)))\n  (:durative-action drop")
-    scenario = scenario.replace("(offset 12))", "(offset 12))\n    (promise (broken ?r) (offset 1))")
+    scenario = scenario.replace("(offset 12))",
+                                "(offset 12))\n    (promise (broken ?r) (offset 1))")
     scenario = scenario.replace("(end (part-at", "(goal-class NEVER (parameters ?r - robot)\n"
                                 "    (precondition (jammed ?r)) (plan (move ?r SHELF MACHINE)))\n"
                                 "  (end (part-at")
