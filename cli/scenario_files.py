@@ -33,7 +33,7 @@ def starter_text(domain_name: str) -> tuple[str, str]:
     files = resources.files("promisecheck.scenarios") / "files"
     scenario = (files / "starter.cx").read_text(encoding="utf-8")
     domain = (files / "starter-domain.pddl").read_text(encoding="utf-8")
-    return scenario.replace("DOMAIN-FILE", domain_name).replace("THIS-FILE", "FILE"), domain
+    return scenario.replace("starter-domain.pddl", domain_name).replace("THIS-FILE", "FILE"), domain
 
 
 def cmd_new(args: argparse.Namespace) -> int:

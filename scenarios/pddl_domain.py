@@ -157,9 +157,9 @@ def _action(sec: Sx, durative: bool) -> PAction:
         raise sec.error("expected the action's name")
     kw = _keywords(sec)
     params_node = kw.get(":parameters")
-    params = typed_list(params_node, list(params_node.items), True) if params_node else []
     if params_node is not None and not params_node.is_list:
         raise params_node.error("expected (?x - type ...)")
+    params = typed_list(params_node, list(params_node.items), True) if params_node else []
     cond = kw.get(":condition" if durative else ":precondition")
     eff = kw.get(":effect")
     conditions = [c for c in _conjuncts(cond)] if cond is not None else []

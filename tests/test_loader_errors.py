@@ -102,6 +102,8 @@ CASES = [
      '27:35: type mismatch in action drop: ?p is a place, expected a part'),
     ('domain-bad-qualifier', D, 13, '(at start (robot-at ?r ?from))', '(sometime (robot-at ?r ?from))',
      '13:21: expected (at start F), (over all F) or (at end F)'),
+    ('domain-parameters-not-a-list', D, 11, '(?r - robot ?from - place ?to - place)', '?r',
+     '11:17: expected (?x - type ...)'),  # found by the fuzz: was a TypeError
 ]
 
 

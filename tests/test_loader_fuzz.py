@@ -13,6 +13,7 @@ import shutil
 from importlib import resources
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -100,6 +101,12 @@ def test_a_mutated_file_loads_or_gives_one_located_line(tmp_path_factory, m):
     root = tmp_path_factory.mktemp("files")
     shutil.copytree(str(FILES), root, dirs_exist_ok=True)
     (root / target).write_bytes(raw)
+    assert_loads_or_located(root, target, scenario, compile_too, kind)
+
+
+def assert_loads_or_located(root: Path, target: str, scenario: str, compile_too: bool,
+                            kind: str) -> None:
+    """The property: a scenario, or one located line; any other exception propagates."""
     try:
         spec = load(str(root / scenario)).spec
         if compile_too:
@@ -111,3 +118,22 @@ def test_a_mutated_file_loads_or_gives_one_located_line(tmp_path_factory, m):
         assert Path(exc.source).name in {Path(target).name, Path(scenario).name,
                                          "running-example.cx", "running-example.pddl",
                                          "starter-domain.pddl", "xenonite-apr2022.pddl"}, msg
+
+
+def test_a_planted_crash_is_not_swallowed(tmp_path, monkeypatch):
+    """The property can fail: a loader that crashes with a KeyError is reported, as is an
+    InputError without a position."""
+    import promisecheck.scenarios.loader as loader
+    shutil.copytree(str(FILES), tmp_path, dirs_exist_ok=True)
+
+    def crash(*args, **kwargs):
+        raise KeyError("planted")
+    monkeypatch.setattr(loader, "whole", crash)
+    with pytest.raises(KeyError):
+        assert_loads_or_located(tmp_path, "starter.cx", "starter.cx", True, "none")
+
+    def unlocated(*args, **kwargs):
+        raise InputError("planted", source="starter.cx")
+    monkeypatch.setattr(loader, "whole", unlocated)
+    with pytest.raises(AssertionError):
+        assert_loads_or_located(tmp_path, "starter.cx", "starter.cx", True, "none")
