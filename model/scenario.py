@@ -146,6 +146,7 @@ class ScenarioSpec:
     options: Options = field(default_factory=Options)
     horizon: int = 4000
     source: str = "<scenario>"
+    planner_prune: tuple[str, ...] = ()   # actions the executive deletes from planner plans
 
 
 # --------------------------------------------------------------------------------------------

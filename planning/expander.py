@@ -41,9 +41,9 @@ from promisecheck.planning.worker import PlannerProcess
 # --------------------------------------------------------------------------------------------
 
 def default_pruned_actions(scn: Scenario) -> frozenset[str]:
-    """Actions removed from planner plans: Apr-2022 Xenonite deletes `start-machine`
-    (xenonite.md §5.2, cx-semantics.md §7.1); detected by the scenario's source."""
-    return frozenset({"start-machine"}) if scn.spec.source == "xenonite:apr2022" else frozenset()
+    """Actions removed from planner plans, as the scenario declares them (`planner-prune`):
+    Apr-2022 Xenonite deletes `start-machine` (xenonite.md §5.2, cx-semantics.md §7.1)."""
+    return frozenset(scn.spec.planner_prune)
 
 
 @dataclass

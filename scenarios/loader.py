@@ -30,9 +30,11 @@ from promisecheck.scenarios.pddl_domain import read_domain, read_problem, typed_
 from promisecheck.scenarios.sexpr import Sx, read_file, to_text
 
 CLAUSES = ("domain", "problem", "parameter", "let", "objects", "local-predicates", "resources",
+           "planner-prune",
            "facts", "agent", "action", "structure", "goal-class", "end", "options", "horizon",
            "catalogue", "extends", "set")
 ONCE = ("domain", "problem", "objects", "local-predicates", "resources", "facts", "structure",
+        "planner-prune",
         "end", "options", "horizon", "catalogue", "extends")
 BUGS = ("promises-at-formulation", "keep-locks-on-failure", "keep-promises-on-failure",
         "reject-to-formulated", "take-delayed-resource")
@@ -301,7 +303,18 @@ class _Builder:
             horizon = self._count(self.first["horizon"], "a horizon in seconds")
         suffix = "" if promises else "-nopromises"
         return ScenarioSpec(name.text + suffix, self.objects, preds, actions, classes, agents,
-                            shared, static, end, options, horizon, source=_shown(self.path))
+                            shared, static, end, options, horizon, source=_shown(self.path),
+                            planner_prune=self._prune())
+
+    def _prune(self) -> tuple[str, ...]:
+        c = self.first.get("planner-prune")
+        out = []
+        for n in (c.items[1:] if c is not None else ()):
+            if n.is_list or n.text not in self.dom.actions:
+                raise n.error(f"expected an action of the domain in planner-prune, got "
+                              f"'{to_text(n)}'")
+            out.append(n.text)
+        return tuple(out)
 
     def _all(self, head: str) -> list[Sx]:
         return [c for c in self.clauses if c.head == head]

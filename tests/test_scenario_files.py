@@ -31,11 +31,13 @@ OLD_XEN, OLD_CAT = _module("xenonite_py"), _module("catalogue_py")
 
 
 def _differences(a, b) -> list[str]:
-    """Fields of two ScenarioSpecs that differ (the source label aside), with evidence."""
+    """Fields of two ScenarioSpecs that differ, with evidence: all but the source label and
+    planner_prune, which the Python definition encoded in its source label (see
+    test_xenonite_prunes_start_machine_in_apr2022_only)."""
     out = []
     for f in dataclasses.fields(a):
         x, y = getattr(a, f.name), getattr(b, f.name)
-        if f.name != "source" and x != y:
+        if f.name not in ("source", "planner_prune") and x != y:
             out.append(f"{f.name}: {x!r:.300} != {y!r:.300}")
     return out
 
@@ -47,6 +49,13 @@ def test_xenonite_file_equals_the_python_definition(cfg, robots, containers, pro
     old = OLD_XEN.xenonite_spec(cfg, robots, containers, promises)
     new = xenonite_spec(cfg, robots, containers, promises)
     assert _differences(old, new) == [], _differences(old, new)
+
+
+def test_xenonite_prunes_start_machine_in_apr2022_only():
+    """What planning/expander.py used to read off the source label "xenonite:apr2022"."""
+    got = {cfg: xenonite_spec(cfg).planner_prune for cfg in ("apr2022", "dec2021")}
+    assert got == {"apr2022": ("start-machine",), "dec2021": ()}, got
+    assert OLD_XEN.xenonite_spec("apr2022").source == "xenonite:apr2022"
 
 
 @pytest.mark.parametrize("cfg", ["apr2022", "dec2021"])
