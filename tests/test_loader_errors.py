@@ -67,7 +67,7 @@ CASES = [
     ('unknown-action', S, 10, '(action move', '(action fly',
      "10:11: unknown action 'fly'; the domain declares: move, pick, drop"),
     ('unknown-clause', S, 19, '(end (part-at P1 MACHINE))', '(finish (part-at P1 MACHINE))',
-     '19:3: expected a clause (domain, problem, parameter, let, objects, local-predicates, resources, facts, agent, action, structure, goal-class, end, options, horizon, catalogue, extends, set), got (finish ...)'),
+     '19:3: expected a clause (domain, problem, parameter, let, objects, local-predicates, resources, planner-prune, facts, agent, action, structure, goal-class, end, options, horizon, catalogue, extends, set), got (finish ...)'),
     ('missing-domain-file', S, 4, '"mine-domain.pddl"', '"nowhere.pddl"',
      '4:11: expected an existing file, nowhere.pddl does not exist'),
     ('unknown-local-predicate', S, 6, 'holding hand-free', 'holding hands-free',
