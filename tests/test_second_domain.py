@@ -18,10 +18,11 @@ Expected verdicts, reasoned before running:
   promiser breaks no lock and its goal never completes, so no promise is wrongly counted kept —
   but deadlock freedom fails: if LOADER stalls before the printer is loaded, FETCHER's pending
   action times out after 30 s and its goal fails; LOADER holds PRINTER forever, the end
-  condition can never become true, and nothing is left to do.  (My first guess, by analogy
-  with the catalogue's scenario4 which "holds" up to depth 25, was that deadlock freedom
-  holds; the explicit engine finds the deadlock at depth 15, t = 34, which is the argument
-  above: the timeout fires at 30, after scenario4's depth bound would reach.)
+  condition can never become true, and nothing is left to do.  (Honestly: my first guess, by
+  analogy with the catalogue's scenario4, where deadlock freedom holds, was "holds"; the
+  explicit engine found the deadlock at depth 15, t = 34, and the argument above was made
+  after seeing it.  Why scenario4 does not deadlock the same way — explicit search finds no
+  deadlock there up to depth 80 — was not investigated.)
 """
 from __future__ import annotations
 
