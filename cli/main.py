@@ -79,8 +79,12 @@ def _scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
 
     from promisecheck.model.scenario import compile_scenario
     from promisecheck.scenarios.catalogue import entry
+    from promisecheck.scenarios.resolve import resolve_spec
     from promisecheck.scenarios.xenonite import xenonite_spec
-    if args.scenario == "xenonite":
+    spec = resolve_spec(args, promises)   # a scenario file, or None for a built-in name
+    if spec is not None:
+        opts = spec.options
+    elif args.scenario == "xenonite":
         given = {k: getattr(args, k, None) for k in XENONITE_DEFAULTS}
         sizes = {k: v if v is not None else XENONITE_DEFAULTS[k] for k, v in given.items()}
         spec = xenonite_spec(sizes["configuration"], sizes["robots"], sizes["containers"],
@@ -104,21 +108,28 @@ def _scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
 def _command_scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
     """The scenario a command names; xenonite's size options are refused for a catalogue
     scenario, which has its own agents and goals (they would be ignored)."""
+    from promisecheck.scenarios.resolve import declared_parameters, is_scenario_file
     if args.scenario != "xenonite":
-        given = [f"--{k}" for k in XENONITE_DEFAULTS if getattr(args, k, None) is not None]
+        declared = declared_parameters(args.scenario) if is_scenario_file(args.scenario) else ()
+        given = [f"--{k}" for k in XENONITE_DEFAULTS
+                 if getattr(args, k, None) is not None and k not in declared]
         verb = "applies" if len(given) == 1 else "apply"
+        what = ("a scenario file that does not declare it" if declared or is_scenario_file(args.scenario)
+                else "a catalogue scenario with its own agents and goals")
         _refuse_unless(not given, f"{', '.join(given)} {verb} to xenonite only; "
-                                  f"'{args.scenario}' is a catalogue scenario with its own "
-                                  "agents and goals")
+                                  f"'{args.scenario}' is {what}")
     return _scenario(args, promises)
 
 
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", help="xenonite, or a catalogue scenario (promisecheck catalogue)")
+    p.add_argument("scenario", help="a scenario file (FILE.cx), xenonite, or a catalogue "
+                   "scenario (promisecheck catalogue)")
     p.add_argument("--configuration", default=None, choices=("apr2022", "dec2021"),
-                   help="xenonite only (default apr2022)")
-    p.add_argument("--robots", type=int, default=None, help="xenonite only (default 3)")
-    p.add_argument("--containers", type=int, default=None, help="xenonite only (default 5)")
+                   help="xenonite, or a file that declares it (default apr2022)")
+    p.add_argument("--robots", type=int, default=None,
+                   help="xenonite, or a file that declares it (default 3)")
+    p.add_argument("--containers", type=int, default=None,
+                   help="xenonite, or a file that declares it (default 5)")
     p.add_argument("--semantics", choices=("cx", "paper"), default=None,
                    help="named semantics (default: cx, what the CX code does)")
 
@@ -131,7 +142,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     timelines = _simulate_timelines(args)
     results, runs = {}, {}
     for label, promises in (("with_promises", True), ("without_promises", False)):
-        if args.scenario != "xenonite" and not promises:
+        from promisecheck.scenarios.resolve import is_scenario_file
+        if args.scenario != "xenonite" and not is_scenario_file(args.scenario) and not promises:
             continue
         results[label], runs[label] = _simulate_one(args, _command_scenario(args, promises))
     if "without_promises" in results:
@@ -373,11 +385,13 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
 
 def _scenario_args(args: argparse.Namespace) -> dict:
     """What an ITF trace records to rebuild the scenario: xenonite's sizes as used (defaults
-    filled in), none for a catalogue scenario."""
+    filled in), none for a catalogue scenario; for a file, its path, parameters and hash."""
+    from promisecheck.scenarios.resolve import file_meta
     xen = args.scenario == "xenonite"
     sizes = {k: (getattr(args, k, None) or v) if xen else None for k, v in XENONITE_DEFAULTS.items()}
     return {"scenario": args.scenario, **sizes,
-            **{k: getattr(args, k, None) for k in ("semantics", "pending_timeout", "no_timeouts")}}
+            **{k: getattr(args, k, None) for k in ("semantics", "pending_timeout", "no_timeouts")},
+            **file_meta(args)}
 
 
 # ------------------------------------------------------------------------------------ replay
@@ -400,6 +414,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
     src = args.file
     doc = read_itf(src)
     scn = _replay_scenario(doc["#meta"].get("scenario_args") or {}, src)
+    from promisecheck.scenarios.resolve import changed_note
+    note = changed_note(doc["#meta"].get("scenario_args") or {})
+    if note:
+        print(f"promisecheck: {src}: {note}", file=sys.stderr)
     states = doc["states"]
     if not states:
         print(f"promisecheck: trace rejected: {src}: it has no states; state 0 must be the "
@@ -460,8 +478,9 @@ def _replay_namespace(sa: dict) -> argparse.Namespace:
             raise InputError(f"{key} must be one of {', '.join(choices)}, got {sa[key]!r}")
     def given(key: str, default: object) -> object:
         return default if sa.get(key) is None else sa[key]
-    xen = given("scenario", "xenonite") == "xenonite"
-    return argparse.Namespace(scenario=given("scenario", "xenonite"),
+    from promisecheck.scenarios.resolve import is_scenario_file
+    xen = given("scenario", "xenonite") == "xenonite" or is_scenario_file(sa.get("scenario_file"))
+    return argparse.Namespace(scenario=sa.get("scenario_file") or given("scenario", "xenonite"),
                               configuration=given("configuration", "apr2022") if xen else None,
                               robots=given("robots", 3) if xen else None,
                               containers=given("containers", 5) if xen else None,
@@ -658,6 +677,8 @@ def _other_parsers(sub) -> None:
                                              "(created if its parent exists)")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.set_defaults(func=cmd_pddl)
+    from promisecheck.cli.scenario_files import add_commands
+    add_commands(sub)
     p = sub.add_parser("catalogue", help="list the named scenarios and expected verdicts")
     p.set_defaults(func=cmd_catalogue)
     p = sub.add_parser("finding", help="reproduce a Xenonite finding and show its replayed trace")
