@@ -221,15 +221,17 @@ def _paper_eq(b: _Builder, g: GEq, kids: list[ZPromised]) -> ZPromised:
 
 def _paper_and(b: _Builder, g: GNode, kids: list[ZPromised]) -> ZPromised:
     """From = max From if every kid has one (now if no kids), goals of every kid;
-    Until = min over the present Untils, goals of the first minimal kid."""
+    Until = now without goals if unsat, else min over the present Untils, goals of the first
+    minimal kid (as ``_paper_and`` of model/formula.py)."""
     sat = z3_all(k.sat for k in kids)
     if not kids:
         return ZPromised(sat, OptTime(z3.BoolVal(True), b.now), _absent(b.width), {}, {})
     f_has = z3_all(k.from_.has for k in kids)
     fg = _collect(f_has, [(z3.BoolVal(True), k.from_goals) for k in kids])
     low, wins = _first_min([k.until for k in kids], b.width)
-    ug = _collect(low.has, zip(wins, (k.until_goals for k in kids)))
-    return ZPromised(sat, OptTime(f_has, _max([k.from_ for k in kids], b.width).t), low, fg, ug)
+    until = OptTime(z3.Or(z3.Not(sat), low.has), z3.If(sat, low.t, b.now))
+    ug = _collect(z3.And(sat, low.has), zip(wins, (k.until_goals for k in kids)))
+    return ZPromised(sat, OptTime(f_has, _max([k.from_ for k in kids], b.width).t), until, fg, ug)
 
 
 def _paper_or(b: _Builder, g: GNode, kids: list[ZPromised]) -> ZPromised:

@@ -710,8 +710,13 @@ def _paper_literal(sat: bool, promised: _Time, broken: _Time, now: int) -> Promi
 
 def _paper_and(kids: Sequence[Promised], now: int) -> Promised:
     """From = max From (None if any is None, now if no kids), goals of every kid;
-    Until = min over the Untils that are not None, goals of the first minimal kid.
-    A disjunction is its De Morgan dual: (or a b) = (not (and (not a) (not b)))."""
+    Until = now without goals if unsat, else min over the Untils that are not None, goals of
+    the first minimal kid. A disjunction is its De Morgan dual:
+    (or a b) = (not (and (not a) (not b))).
+
+    An unsat conjunction is no longer satisfied now, as an unsat literal is: the min would pick
+    a late negated promise of a sat kid (valid_at < now). By the dual, a satisfied formula has
+    From = now and names no promiser, as the paper notes for a satisfied precondition."""
     sat = all(k.sat for k in kids)
     if not kids:
         return _promised(sat, (now, ()), _NEVER)
@@ -719,7 +724,8 @@ def _paper_and(kids: Sequence[Promised], now: int) -> Promised:
         from_: _Time = _NEVER
     else:
         from_ = (max(k.from_ for k in kids), tuple(g for k in kids for g in k.from_goals))
-    return _promised(sat, from_, _first_min(_until(k) for k in kids))
+    until = _first_min(_until(k) for k in kids) if sat else (now, ())
+    return _promised(sat, from_, until)
 
 
 def formulable(p: Promised, now: int, lookahead: int, semantics: Semantics = "cx",

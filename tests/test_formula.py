@@ -5,7 +5,7 @@ import json
 from dataclasses import dataclass
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from promisecheck.model.errors import InputError
@@ -460,8 +460,17 @@ def test_fresh_tracker_is_static_cx(g: GNode, world) -> None:
     assert again == want, (again, want)
 
 
+P_A = ("p", ("A",))
+LATE_OR = GOr((GAtom(P_A), GEq("A", "A")))
+"""Satisfied by its equality while (p A) is false and promised at 0 < now = 1 (issue 17)."""
+LATE_AND = GNot(GAnd((GAtom(P_A), GAtom(("q", ())))))
+"""Satisfied: (q) is false while (p A) is true with a late negated promise at 0 < now = 1."""
+
+
 @settings(max_examples=200, deadline=None)
 @given(ground_formulas(), worlds())
+@example(LATE_OR, (frozenset(), 1, [(P_A, False, 0, True)]))
+@example(LATE_AND, (frozenset({P_A}), 1, [(P_A, True, 0, True)]))
 def test_paper_not_is_complement(g: GNode, world) -> None:
     facts, now, promises = world
     p = promised_times(g, facts, active_views(promises), now, "paper")
@@ -471,6 +480,31 @@ def test_paper_not_is_complement(g: GNode, world) -> None:
     assert got == want, (got, want)
     assert p.sat == holds(g, facts), (p, g)
     assert (p.from_ == now) >= p.sat, p
+
+
+def test_paper_satisfied_or_is_from_now_and_names_no_promiser() -> None:
+    """A satisfied formula holds now (From = now, the paper's note on a satisfied precondition),
+    whatever late promise a false disjunct has: no promiser is named."""
+    got = promised_times(LATE_OR, frozenset(), [PromiseView(P_A, False, 0, "G0@X")], 1, "paper")
+    assert got == Promised(True, 1, None), got
+
+
+def test_paper_unsatisfied_and_is_until_now_and_names_no_promiser() -> None:
+    """Dually, a false conjunction is no longer satisfied now, not at the late negated promise
+    of a true conjunct; through the negation the satisfied formula has From = now."""
+    views = [PromiseView(P_A, True, 0, "G0@X")]
+    got = promised_times(LATE_AND.child, frozenset({P_A}), views, 1, "paper")
+    assert got == Promised(False, None, 1), got
+    got = promised_times(LATE_AND, frozenset({P_A}), views, 1, "paper")
+    assert got == Promised(True, 1, None), got
+
+
+def test_paper_satisfied_or_inside_and_adds_no_goal() -> None:
+    """The satisfied disjunct of a promised conjunction adds no promiser to its From goals."""
+    g = GAnd((LATE_OR, GAtom(("q", ()))))
+    views = [PromiseView(P_A, False, 0, "G0@X"), PromiseView(("q", ()), False, 5, "G1@X")]
+    got = promised_times(g, frozenset(), views, 1, "paper")
+    assert got == Promised(False, 5, 1, ("G1@X",), ()), got
 
 
 def formulas(depth: int = 3) -> st.SearchStrategy:

@@ -5,7 +5,7 @@ from typing import Callable, Hashable
 
 import pytest
 import z3
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from promisecheck.encodings.formula_z3 import (
@@ -14,7 +14,12 @@ from promisecheck.model.formula import (
     Atom, GAnd, GAtom, GNode, GNot, Promised, formulable, make_atom,
     promised_times)
 from test_formula import (
-    ATOMS, GOALS, NOW, STATIC_CASES, Case, active_views, ground_formulas, worlds)
+    ATOMS, GOALS, LATE_AND, LATE_OR, NOW, P_A, STATIC_CASES, Case, active_views, ground_formulas,
+    worlds)
+
+LATE = ((LATE_OR, (frozenset(), 1, [(P_A, False, 0, True)])),
+        (LATE_AND, (frozenset({P_A}), 1, [(P_A, True, 0, True)])))
+"""The paper's satisfied formulas with a late promise (issue 17), as in test_formula.py."""
 
 WIDTH = 12
 LOOKAHEADS = (0, 1, 7, 31, 5000)
@@ -101,6 +106,8 @@ def test_agrees_with_model_cx(g: GNode, world) -> None:
 
 @settings(max_examples=200, deadline=None)
 @given(ground_formulas(), worlds())
+@example(*LATE[0])
+@example(*LATE[1])
 def test_agrees_with_model_paper(g: GNode, world) -> None:
     _agree(g, world, "paper")
 
@@ -126,6 +133,8 @@ def _fix(zp: ZPromised, pairs) -> ZPromised:
 
 @settings(max_examples=60, deadline=None)
 @given(ground_formulas(), worlds(), st.sampled_from(["cx", "paper"]))
+@example(*LATE[0], "paper")
+@example(*LATE[1], "paper")
 def test_symbolic_encoding_instantiates_to_model(g: GNode, world, semantics: str) -> None:
     """Built over variables first, so no value was folded in while building."""
     facts, now, promises = world
