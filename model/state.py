@@ -121,7 +121,8 @@ class Step:
         return dict(self.choice)[key]
 
     def label(self, agents: tuple[str, ...] | None = None) -> str:
-        who = "" if self.agent is None else (agents[self.agent] if agents else str(self.agent))
+        named = agents is not None and self.agent is not None and 0 <= self.agent < len(agents)
+        who = "" if self.agent is None else (agents[self.agent] if named else str(self.agent))
         ch = ", ".join(f"{k}={v}" for k, v in self.choice)
         inner = ", ".join(x for x in (who, ch) if x)
         return f"{self.name}({inner})"

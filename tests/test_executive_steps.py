@@ -1,0 +1,174 @@
+"""Step arguments, configuration paths and initial values the random tests rarely reach
+(issue 17): each asserts the executive's behaviour through its public steps and guards, and
+that the encoding's successors are the executive's on the same states."""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from promisecheck.encodings.transition import Encoding
+from promisecheck.model.errors import IllegalStep
+from promisecheck.model.executive import (
+    apply_step, enabled_steps, initial_state, is_enabled, next_event, successors)
+from promisecheck.model.scenario import Options, Scenario, compile_scenario
+from promisecheck.model.state import GoalRef, Mode, Phase, State, Step
+from promisecheck.scenarios.catalogue import Mini, mini_spec
+from promisecheck.testing.agree import z3_successors
+
+WALLE, R2D2 = 0, 1
+START, CLEAN = 0, 1
+PROMISER = (Step("formulate_goals", WALLE, (("goal", START),)), Step("request_locks", WALLE),
+            Step("dispatch_goal", WALLE))
+DEPENDENT = Step("formulate_goals", R2D2, (("goal", CLEAN),))
+CONFIGURATIONS = {
+    "cx": Options(),
+    "paper": Options(semantics="paper"),
+    "dec2021": Options(promise_resources=False),
+    "dec2021-paper": Options(semantics="paper", promise_resources=False),
+    "no-promises": Options(use_promises=False),
+    "no-replication": Options(replicate_promises=False),
+}
+
+
+def scenario(options: Options, **knobs: object) -> Scenario:
+    return compile_scenario(mini_spec("steps", Mini(clean_needs_machine=True, options=options,
+                                                    **knobs)))
+
+
+def run(scn: Scenario, steps: tuple[Step, ...]) -> list[State]:
+    states = [initial_state(scn)]
+    for st in steps:
+        states.append(apply_step(scn, states[-1], st))
+    return states
+
+
+def set_agent(s: State, a: int, **changes: object) -> State:
+    agents = list(s.agents)
+    agents[a] = replace(agents[a], **changes)
+    return replace(s, agents=tuple(agents))
+
+
+# --- guards on step arguments ---------------------------------------------------------------
+
+@pytest.mark.parametrize("agent", [None, -1, 2, 7])
+@pytest.mark.parametrize("name,choice", [
+    ("request_locks", ()), ("formulate_goals", (("goal", START),)),
+    ("retry_next_child", (("goal", START),)), ("acquire_delayed", (("resource", "M1"),)),
+    ("start_action", (("duration", 4),)), ("stall_agent", ())])
+def test_out_of_range_agent_is_never_enabled(agent, name: str, choice: tuple) -> None:
+    scn = scenario(Options(), may_stall=("WALL-E", "R2D2"))
+    s = initial_state(scn)
+    step = Step(name, agent, choice)
+    assert not is_enabled(scn, s, step), step
+    with pytest.raises(IllegalStep):
+        apply_step(scn, s, step)
+
+
+def test_in_range_agent_steps_are_enabled() -> None:
+    """The same guards say yes to agents 0 and 1 when their step is due."""
+    scn = scenario(Options())
+    s = initial_state(scn)
+    assert is_enabled(scn, s, Step("formulate_goals", WALLE, (("goal", START),)))
+    assert not is_enabled(scn, s, Step("formulate_goals", WALLE, (("goal", CLEAN),)))
+    s = run(scn, PROMISER + (DEPENDENT,))[-1]
+    assert is_enabled(scn, s, Step("request_locks", R2D2)), enabled_steps(scn, s)
+    assert is_enabled(scn, s, Step("start_action", WALLE, (("duration", 4),)))
+    assert not is_enabled(scn, s, Step("start_action", WALLE, (("duration", 3),)))
+    assert not is_enabled(scn, s, Step("start_action", WALLE, (("duration", 5),)))
+
+
+def test_advance_time_must_jump_to_the_next_event() -> None:
+    scn = scenario(Options())
+    s = run(scn, PROMISER + (Step("start_action", WALLE, (("duration", 4),)),))[-1]
+    s = set_agent(s, R2D2, phase=Phase.CYCLE_WAIT)
+    due = next_event(scn, s)
+    assert due is not None and due > s.now, (due, s.now)
+    assert is_enabled(scn, s, Step("advance_time", None, (("to", due),)))
+    for wrong in (due - 1, due + 1):
+        assert not is_enabled(scn, s, Step("advance_time", None, (("to", wrong),))), wrong
+
+
+# --- the delayed resources under every configuration ----------------------------------------
+
+@pytest.mark.parametrize("config,required,delayed", [
+    ("cx", {"C2", "PROMISE-C2", "PROMISE-M1"}, {"M1"}),
+    ("paper", {"C2", "PROMISE-M1"}, {"M1"}),
+    ("dec2021", {"C2", "M1"}, set()),
+    ("dec2021-paper", {"C2", "M1"}, set()),
+])
+def test_dependent_goal_resources(config: str, required: set, delayed: set) -> None:
+    """R2D2 commits to CLEAN from WALL-E's READY promise: with promise resources (Apr-2022)
+    M1 is delayed behind PROMISE-M1; without them (Dec-2021) it needs M1 itself, which WALL-E
+    holds, so it is rejected."""
+    scn = scenario(CONFIGURATIONS[config])
+    s = run(scn, PROMISER + (DEPENDENT,))[-1]
+    g = s.agents[R2D2].goal
+    got = (g.promise_based, g.promised_from, set(g.required), set(g.delayed), set(g.from_goals))
+    want = (True, 10, required, delayed, {GoalRef(WALLE, START, 0)})
+    assert got == want, (got, want)
+    rejected = is_enabled(scn, s, Step("reject_goal", R2D2))
+    assert rejected == (not delayed), (rejected, enabled_steps(scn, s))
+
+
+@pytest.mark.parametrize("config", list(CONFIGURATIONS))
+def test_encoding_agrees_along_the_handover(config: str) -> None:
+    """One-step agreement on every state of the promise-dependent prefix, in each
+    configuration (the random walks rarely pick Dec-2021 with a promise-based goal)."""
+    scn = scenario(CONFIGURATIONS[config])
+    enc = Encoding(scn)
+    s = initial_state(scn)
+    for _ in range(7):
+        want = set(successors(scn, s))
+        got = z3_successors(enc, s)
+        assert got == want, (config, s.now, sorted(x.label() for x, _ in got ^ want))
+        s = sorted(want, key=lambda x: (x[0].agent != R2D2, x[0].label()))[0][1]
+
+
+# --- initial values at commit ---------------------------------------------------------------
+
+def _retrying(scn: Scenario, now: int, burst_at: int) -> State:
+    """R2D2 retries CLEAN at `now`; its TRY-ALL's formulation burst was at `burst_at`."""
+    s = run(scn, PROMISER)[-1]
+    s = set_agent(s, R2D2, phase=Phase.RETRYING, candidates=frozenset({CLEAN}),
+                  burst_at=burst_at)
+    return replace(s, now=now)
+
+
+@pytest.mark.parametrize("burst_at", [0, 3])
+def test_retried_sibling_keeps_its_formulation_time(burst_at: int) -> None:
+    scn = scenario(Options())
+    s = _retrying(scn, 5, burst_at)
+    step = Step("retry_next_child", R2D2, (("goal", CLEAN),))
+    assert is_enabled(scn, s, step)
+    assert not is_enabled(scn, s, Step("retry_next_child", R2D2, (("goal", START),)))
+    g = apply_step(scn, s, step).agents[R2D2].goal
+    got = (g.formulated_at, g.mode, g.promise_based)
+    assert got == (burst_at, Mode.COMMITTED, True), got
+
+
+def test_retried_sibling_without_burst_is_formulated_now() -> None:
+    scn = scenario(Options())
+    s = _retrying(scn, 5, -1)
+    g = apply_step(scn, s, Step("retry_next_child", R2D2, (("goal", CLEAN),))).agents[R2D2].goal
+    assert g.formulated_at == 5, g
+
+
+def test_formulation_records_the_burst_and_the_siblings() -> None:
+    scn = scenario(Options(), starters=("WALL-E", "R2D2"), cleaners=("WALL-E", "R2D2"))
+    s = run(scn, PROMISER)[-1]
+    s = replace(s, now=2)
+    passing = [st for st in enabled_steps(scn, s) if st.name == "formulate_goals"
+               and st.agent == R2D2]
+    assert len(passing) == 2, passing
+    s2 = apply_step(scn, s, passing[0])
+    ag = s2.agents[R2D2]
+    got = (ag.burst_at, ag.phase, ag.goal.formulated_at, len(ag.candidates))
+    assert got == (2, Phase.ACTIVE, 2, 1), got
+
+
+@pytest.mark.parametrize("agent,want", [(0, "WALL-E"), (1, "R2D2"), (-1, "-1"), (2, "2")])
+def test_step_label_names_only_agents_that_exist(agent: int, want: str) -> None:
+    """An out-of-range agent is shown as its number, not as another agent's name."""
+    got = Step("request_locks", agent).label(("WALL-E", "R2D2"))
+    assert got == f"request_locks({want})", got
