@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from promisecheck.model.formula import Promised, formulable
+from promisecheck.model.errors import InputError
+from promisecheck.model.formula import Promised, check_predicates, formulable, ground, parse_formula
 from test_formula import NOW, P, _track
 
 
@@ -82,3 +83,43 @@ def test_lookahead_window_edges(semantics: str, from_: int, lt: int, want: bool)
 def test_unknown_semantics_is_refused() -> None:
     with pytest.raises(ValueError, match="unknown semantics"):
         formulable(Promised(True, None, None), NOW, 1, "cx2")  # type: ignore[arg-type]
+
+
+# --- error positions: line and column told apart ----------------------------------------------
+
+def _error(call, *args, **kwargs) -> InputError:
+    with pytest.raises(InputError) as caught:
+        call(*args, **kwargs)
+    return caught.value
+
+
+@pytest.mark.parametrize("text,signatures,fragment", [
+    ("(and (q)\n   (r A))", {"q": 0}, "unknown predicate 'r'; expected one of: q"),
+    ("(and (q)\n   (q A))", {"q": 0}, "predicate q takes 0 arguments, got 1"),
+])
+def test_predicate_errors_name_line_then_column(text: str, signatures: dict, fragment: str) -> None:
+    err = _error(check_predicates, parse_formula(text, source="d.pddl"), signatures, source="d.pddl")
+    got = (err.line, err.column, str(err))
+    assert got == (2, 4, f"d.pddl:2:4: {fragment}"), got
+
+
+def test_grounding_errors_name_line_then_column() -> None:
+    err = _error(ground, parse_formula("(and (q)\n     (p ?x))", source="g.pddl"), {},
+                 source="g.pddl")
+    got = (err.line, err.column, str(err).split(": ")[0])
+    assert got == (2, 6, "g.pddl:2:6"), got
+    err = _error(ground, parse_formula("(and (q)\n  (exists (?x - robt) (p ?x)))"), {"t": []})
+    assert (err.line, err.column) == (2, 3), str(err)
+    assert "unknown type 'robt'; expected one of: object, t" in str(err), str(err)
+
+
+@pytest.mark.parametrize("line,column,want", [
+    (None, None, "f.clp: bad"), (3, None, "f.clp:3: bad"), (3, 7, "f.clp:3:7: bad")])
+def test_input_error_places(line, column, want: str) -> None:
+    got = str(InputError("bad", source="f.clp", line=line, column=column))
+    assert got == want, got
+
+
+def test_objects_must_be_lists() -> None:
+    err = _error(ground, parse_formula("(q)"), {"robot": "R1"}, source="o.json")
+    assert str(err) == ("o.json: objects of type 'robot': expected a list of names, got a string"), err
