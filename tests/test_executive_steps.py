@@ -10,9 +10,9 @@ import pytest
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model.errors import IllegalStep
 from promisecheck.model.executive import (
-    apply_step, enabled_steps, initial_state, is_enabled, next_event, successors)
+    apply_step, enabled_steps, initial_state, is_enabled, next_event, promises, successors)
 from promisecheck.model.scenario import Options, Scenario, compile_scenario
-from promisecheck.model.state import GoalRef, Mode, Phase, State, Step
+from promisecheck.model.state import GoalRef, Mode, Outcome, Phase, State, Step
 from promisecheck.scenarios.catalogue import Mini, mini_spec
 from promisecheck.testing.agree import z3_successors
 
@@ -172,3 +172,57 @@ def test_step_label_names_only_agents_that_exist(agent: int, want: str) -> None:
     """An out-of-range agent is shown as its number, not as another agent's name."""
     got = Step("request_locks", agent).label(("WALL-E", "R2D2"))
     assert got == f"request_locks({want})", got
+
+
+# --- durations, promise expiry, retries, releases -------------------------------------------
+
+def test_start_action_takes_any_duration_in_its_range() -> None:
+    """start-machine may take 3 to 5 s: each is a start_action step, 2 and 6 are not."""
+    spec = mini_spec("durations", Mini())
+    actions = tuple(replace(a, duration=(3, 5)) if a.name == "start-machine" else a
+                    for a in spec.actions)
+    scn = compile_scenario(replace(spec, actions=actions))
+    s = run(scn, PROMISER)[-1]
+    got = {d: is_enabled(scn, s, Step("start_action", WALLE, (("duration", d),)))
+           for d in range(2, 7)}
+    assert got == {2: False, 3: True, 4: True, 5: True, 6: False}, got
+    offered = [st.choice for st in enabled_steps(scn, s) if st.name == "start_action"]
+    assert offered == [(("duration", d),) for d in (3, 4, 5)], offered
+    ends = apply_step(scn, s, Step("start_action", WALLE, (("duration", 5),))).agents[WALLE].goal
+    assert (ends.running, ends.ends_at) == (True, s.now + 6), ends
+
+
+@pytest.mark.parametrize("now,active", [(9, True), (10, True), (11, False)])
+def test_promise_is_active_until_its_valid_at(now: int, active: bool) -> None:
+    """WALL-E's READY promise, valid at 10, exists while now <= 10 (cx-semantics §4.2)."""
+    scn = scenario(Options())
+    s = replace(run(scn, PROMISER)[-1], now=now)
+    got = [(p.atom, p.valid_at) for p in promises(scn, s)]
+    want = [(("machine-in-state", ("M1", "READY")), 10)] if active else []
+    assert got == want, (now, got)
+
+
+def test_rejected_goal_retries_its_formulated_sibling() -> None:
+    """R2D2 formulated START and CLEAN at once; START is rejected (WALL-E holds M1), so after
+    retraction the TRY-ALL retries CLEAN; a completed goal would not."""
+    scn = scenario(Options(), starters=("WALL-E", "R2D2"), cleaners=("WALL-E", "R2D2"))
+    s = run(scn, PROMISER)[-1]
+    s = apply_step(scn, s, Step("formulate_goals", R2D2, (("goal", 2),)))
+    assert s.agents[R2D2].goal is not None and s.agents[R2D2].candidates, s.agents[R2D2]
+    s = apply_step(scn, s, Step("reject_goal", R2D2))
+    s = apply_step(scn, s, Step("retract_goal", R2D2))
+    ag = s.agents[R2D2]
+    assert (ag.phase, ag.goal, len(ag.candidates)) == (Phase.RETRYING, None, 1), ag
+    assert [st.name for st in enabled_steps(scn, s) if st.agent == R2D2] == ["retry_next_child"]
+
+
+def test_retract_releases_only_the_agents_own_locks() -> None:
+    """R2D2's finished goal lists M1 as acquired while WALL-E owns the lock (as after the
+    planted take-the-delayed-resource bug): retracting releases R2D2's C2, not WALL-E's M1."""
+    scn = scenario(Options())
+    s = run(scn, PROMISER + (DEPENDENT, Step("request_locks", R2D2)))[-1]
+    g = s.agents[R2D2].goal
+    s = set_agent(s, R2D2, goal=replace(g, mode=Mode.FINISHED, outcome=Outcome.FAILED,
+                                        acquired=g.acquired | {"M1"}))
+    after = apply_step(scn, s, Step("retract_goal", R2D2))
+    assert after.locks == {("M1", WALLE)}, (s.locks, after.locks)
