@@ -6,7 +6,8 @@ from __future__ import annotations
 import pytest
 
 from promisecheck.model.errors import InputError
-from promisecheck.model.formula import Promised, check_predicates, formulable, ground, parse_formula
+from promisecheck.model.formula import (
+    Promised, check_predicates, formulable, free_variables, ground, parse_formula)
 from test_formula import NOW, P, _track
 
 
@@ -123,3 +124,22 @@ def test_input_error_places(line, column, want: str) -> None:
 def test_objects_must_be_lists() -> None:
     err = _error(ground, parse_formula("(q)"), {"robot": "R1"}, source="o.json")
     assert str(err) == ("o.json: objects of type 'robot': expected a list of names, got a string"), err
+
+
+# --- parsing corners ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("text,fragment", [
+    ("(< A B)", "unknown connective '<'"),
+    ("(0p A)", "unknown connective '0p'"),
+    (")", "expected '(' to start a formula, got ')' (unbalanced parentheses)"),
+    ("(and &x)", "got '&x' (write (&x) for a predicate without arguments)"),
+    ("(and (p) ()", "expected and, or, not, imply, exists, forall, = or a predicate name after '('"),
+])
+def test_parse_corner_errors(text: str, fragment: str) -> None:
+    err = _error(parse_formula, text)
+    assert fragment in str(err), (fragment, str(err))
+
+
+def test_free_variables_of_an_implication_are_both_sides() -> None:
+    got = free_variables(parse_formula("(imply (p ?x) (q ?y))"))
+    assert got == {"?x", "?y"}, got
