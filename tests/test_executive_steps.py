@@ -12,7 +12,7 @@ from promisecheck.model.errors import IllegalStep
 from promisecheck.model.executive import (
     apply_step, enabled_steps, initial_state, is_enabled, next_event, promises, successors)
 from promisecheck.model.scenario import Options, Scenario, compile_scenario
-from promisecheck.model.state import GoalRef, Mode, Outcome, Phase, State, Step
+from promisecheck.model.state import GoalRef, Mode, Outcome, Phase, Promise, State, Step
 from promisecheck.scenarios.catalogue import Mini, mini_spec
 from promisecheck.testing.agree import z3_successors
 
@@ -226,3 +226,26 @@ def test_retract_releases_only_the_agents_own_locks() -> None:
                                         acquired=g.acquired | {"M1"}))
     after = apply_step(scn, s, Step("retract_goal", R2D2))
     assert after.locks == {("M1", WALLE)}, (s.locks, after.locks)
+
+
+# --- the state's values ---------------------------------------------------------------------
+
+def test_modes_are_distinct_and_in_lifecycle_order() -> None:
+    """cx-semantics §2.1's modes, none an alias of another (an alias would merge two modes of
+    the lifecycle claim), numbered along the lifecycle as the encoding's mode field is."""
+    got = [(m.name, int(m)) for m in Mode]
+    want = [(n, i) for i, n in enumerate(("NONE", "FORMULATED", "SELECTED", "EXPANDED",
+                                          "COMMITTED", "DISPATCHED", "FINISHED", "EVALUATED",
+                                          "RETRACTED"))]
+    assert got == want, got
+    assert [o.name for o in Outcome] == ["UNKNOWN", "COMPLETED", "FAILED", "REJECTED"]
+
+
+def test_goal_refs_and_promises_sort_by_agent_slot_and_time() -> None:
+    """Traces list promises and goals sorted (proofs/trace.py): both are ordered."""
+    refs = [GoalRef(1, 0, 0), GoalRef(0, 1, 5), GoalRef(0, 1, 2)]
+    assert sorted(refs) == [GoalRef(0, 1, 2), GoalRef(0, 1, 5), GoalRef(1, 0, 0)], sorted(refs)
+    atom = ("p", ())
+    ps = [Promise(refs[0], 0, atom, False, 3, False), Promise(refs[1], 1, atom, False, 9, False),
+          Promise(refs[1], 0, atom, False, 9, False)]
+    assert sorted(ps) == [ps[2], ps[1], ps[0]], sorted(ps)
