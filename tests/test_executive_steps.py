@@ -3,7 +3,7 @@
 that the encoding's successors are the executive's on the same states."""
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import FrozenInstanceError, replace
 
 import pytest
 
@@ -249,3 +249,31 @@ def test_goal_refs_and_promises_sort_by_agent_slot_and_time() -> None:
     ps = [Promise(refs[0], 0, atom, False, 3, False), Promise(refs[1], 1, atom, False, 9, False),
           Promise(refs[1], 0, atom, False, 9, False)]
     assert sorted(ps) == [ps[2], ps[1], ps[0]], sorted(ps)
+
+
+# --- orphans, the scenario's immutability and defaults --------------------------------------
+
+def test_failed_goal_keeps_its_promises_under_the_planted_bug() -> None:
+    """With bug_keep_promises_on_failure WALL-E's failed START leaves READY@10 as an orphan
+    (valid at formulation 0 + 10), in the executive and in the encoding alike."""
+    scn = scenario(Options(bug_keep_promises_on_failure=True), start_may_fail=True)
+    s = run(scn, PROMISER + (Step("start_action", WALLE, (("duration", 4),)),))[-1]
+    s = replace(s, now=5)
+    fail = Step("fail_action", WALLE)
+    after = apply_step(scn, s, fail)
+    got = [(p.atom, p.valid_at) for p in after.agents[WALLE].orphans]
+    assert got == [(("machine-in-state", ("M1", "READY")), 10)], got
+    assert z3_successors(Encoding(scn), s) == set(successors(scn, s))
+
+
+def test_scenario_slots_cannot_change() -> None:
+    """The executive and the encoding share one compiled scenario: its parts are frozen."""
+    scn = scenario(Options())
+    with pytest.raises(FrozenInstanceError):
+        scn.slots[0].lookahead = 99  # type: ignore[misc]
+
+
+def test_agents_do_not_stall_unless_told() -> None:
+    from promisecheck.scenarios.xenonite import xenonite
+    scn = xenonite(robots=2, containers=2)
+    assert [a.may_stall for a in scn.spec.agents] == [False, False], scn.spec.agents
