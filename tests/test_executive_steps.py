@@ -277,3 +277,18 @@ def test_agents_do_not_stall_unless_told() -> None:
     from promisecheck.scenarios.xenonite import xenonite
     scn = xenonite(robots=2, containers=2)
     assert [a.may_stall for a in scn.spec.agents] == [False, False], scn.spec.agents
+
+
+def test_orphans_of_two_slots_are_told_apart_by_the_encoding() -> None:
+    """R2D2 has two slots whose first promises may both become orphans (keys (1, 0), (2, 0)):
+    its failed START leaves one, and the encoding's successors are still the executive's."""
+    scn = scenario(Options(bug_keep_promises_on_failure=True), start_may_fail=True,
+                   starters=("R2D2",), cleaners=("WALL-E", "R2D2"))
+    s = run(scn, (Step("formulate_goals", R2D2, (("goal", 1),)), Step("request_locks", R2D2),
+                  Step("dispatch_goal", R2D2), Step("start_action", R2D2, (("duration", 4),))))[-1]
+    s = replace(s, now=5)
+    after = apply_step(scn, s, Step("fail_action", R2D2))
+    assert [(p.goal.slot, p.template) for p in after.agents[R2D2].orphans] == [(1, 0)], after
+    enc = Encoding(scn)
+    assert z3_successors(enc, s) == set(successors(scn, s))
+    assert z3_successors(enc, after) == set(successors(scn, after))
