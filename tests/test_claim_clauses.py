@@ -128,7 +128,8 @@ def deadlock_cases() -> list[Case]:
 
 def acyclic_cases() -> list[Case]:
     """Wait-for cycles of 'formulated from its promise' edges, of 'waits for' edges, and mixed;
-    each without its closing edge is a path, not a cycle."""
+    each without its closing edge is a path, not a cycle; only COMMITTED or DISPATCHED goals
+    wait for resources."""
     scn = scenario()
     s = dispatched(scn)   # R2D2 → WALL-E: CLEAN was formulated from WALL-E's promise
     walle_ref, r2d2_ref = GoalRef(WALLE, START, 0), GoalRef(R2D2, CLEAN, 0)
@@ -140,6 +141,9 @@ def acyclic_cases() -> list[Case]:
     mixed = set_goal(s, WALLE, mode=Mode.COMMITTED, required=frozenset({"M1", "C2"}))
     return [Case("promise_graph_acyclic", "state", "formulated from its promise", scn, (both,), (s,)),
             Case("promise_graph_acyclic", "state", "waits for", scn, (waits_both,), (committed,)),
+            Case("promise_graph_acyclic", "state", "waits for", scn, (waits_both,),
+                 (set_goal(set_goal(waits_both, R2D2, mode=Mode.EXPANDED), WALLE,
+                           mode=Mode.SELECTED),)),
             Case("promise_graph_acyclic", "state", "(waits for C2)", scn, (mixed,),
                  (set_goal(s, WALLE, mode=Mode.COMMITTED, required=frozenset({"M1"})),))]
 
