@@ -263,3 +263,40 @@ def test_concrete_clause_fails_alone(case: Case) -> None:
 def test_symbolic_clause_fails_alone(case: Case) -> None:
     got = (symbolic(case, case.bad), symbolic(case, case.good))
     assert got == (True, False), (got, case.fragment)
+
+
+# --- do-not-invalidate promises: cx keeps them, so they are judged at their valid-at ---------
+
+def dni_scenario(semantics: str, **options: object) -> Scenario:
+    """The running example with WALL-E's READY promise marked do-not-invalidate."""
+    spec = mini_spec("dni", Mini(options=Options(semantics=semantics, **options)))
+    start = spec.goal_classes[0]
+    promises = tuple(replace(p, dni=True) for p in start.promises)
+    classes = (replace(start, promises=promises),) + spec.goal_classes[1:]
+    return compile_scenario(replace(spec, goal_classes=classes))
+
+
+def _completed_unkept(scn: Scenario) -> tuple:
+    s = set_goal(dispatched(scn), WALLE, pos=1, running=False, ends_at=-1)
+    s = replace(s, now=10)
+    return (s, Step("complete_goal", WALLE), set_goal(s, WALLE, mode=Mode.FINISHED))
+
+
+@pytest.mark.parametrize("semantics,violated", [("cx", False), ("paper", True)])
+def test_completion_withdrawing_a_dni_promise(semantics: str, violated: bool) -> None:
+    """WALL-E completes at 10 with M1 still FILLED: under cx its do-not-invalidate READY@10
+    lives on (and is judged at 10), under paper it is withdrawn unkept."""
+    scn = dni_scenario(semantics)
+    case = Case("promises_kept", "step", "withdrawing its promise", scn, (), ())
+    point = _completed_unkept(scn)
+    got = (concrete(case, point) is not None, symbolic(case, point))
+    assert got == (violated, violated), (semantics, got)
+
+
+def test_dni_orphan_in_cx_is_not_dangling() -> None:
+    scn = dni_scenario("cx", pending_timeout=30)
+    orphan = Promise(GoalRef(WALLE, START, 0), 0, READY, False, 20, True)
+    s = set_agent(replace(dispatched(scn), now=20), WALLE, orphans=frozenset({orphan}))
+    case = Case("timeout_soundness", "state", "dangling promise", scn, (), ())
+    got = (concrete(case, (s,)), symbolic(case, (s,)))
+    assert got == (None, False), got
