@@ -68,10 +68,13 @@ def mirror(scratch: Path) -> Path:
 
 
 def test_command(cfg: dict, module: str) -> str:
-    """pytest on the module's fast tests (less `cfg["drop"]`), stopping at the first failure."""
-    tests = " ".join(t for t in cfg["tests"][module] if t not in cfg.get("drop", ()))
+    """pytest on the module's fast tests (less `cfg["drop"]`), stopping at the first failure,
+    with a fixed Hypothesis seed so a mutant's verdict does not depend on the draw.  It runs in
+    the scratch directory, so Hypothesis' example database stays out of the checkout."""
+    tests = " ".join(t if t.startswith("-") else str(ROOT / t)
+                     for t in cfg["tests"][module] if t not in cfg.get("drop", ()))
     return (f"{sys.executable} -m pytest -x -q -p no:cacheprovider --no-header "
-            f"-o addopts='' -m 'not slow' {tests}")
+            f"--rootdir={ROOT} -o addopts='' -m 'not slow' --hypothesis-seed=0 {tests}")
 
 
 def init_session(cfg: dict, pkg: Path, module: str, scratch: Path):
@@ -155,7 +158,7 @@ def baseline_passes(cfg: dict, module: str, env: dict) -> bool:
     import shlex
     import subprocess
     cmd = shlex.split(test_command(cfg, module))
-    return subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True).returncode == 0
+    return subprocess.run(cmd, env=env, capture_output=True).returncode == 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -188,7 +191,7 @@ def run_all(cfg: dict, modules: list[str], args: argparse.Namespace) -> list[Sco
     pkg = mirror(scratch)
     os.environ["PYTHONPATH"] = os.pathsep.join([str(scratch)] + (
         [os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else []))
-    os.chdir(ROOT)
+    os.chdir(scratch)
     scores = []
     start = time.monotonic()
     try:

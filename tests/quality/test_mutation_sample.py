@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-SAMPLE, SEED, BUDGET = 6, 17, 480.0
+SAMPLE, SEED, BUDGET = 10, 1, 540.0
 FLOORS = {
     "model/executive.py": 0.8,
     "model/formula.py": 0.8,
