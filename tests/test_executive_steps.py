@@ -292,3 +292,26 @@ def test_orphans_of_two_slots_are_told_apart_by_the_encoding() -> None:
     enc = Encoding(scn)
     assert z3_successors(enc, s) == set(successors(scn, s))
     assert z3_successors(enc, after) == set(successors(scn, after))
+
+
+def test_retract_keeps_a_later_agents_lock() -> None:
+    """The mirror case: WALL-E's finished goal lists C2 while R2D2 owns its lock."""
+    scn = scenario(Options())
+    s = run(scn, PROMISER + (DEPENDENT, Step("request_locks", R2D2)))[-1]
+    g = s.agents[WALLE].goal
+    s = set_agent(s, WALLE, goal=replace(g, mode=Mode.FINISHED, outcome=Outcome.COMPLETED,
+                                         acquired=g.acquired | {"C2"}))
+    after = apply_step(scn, s, Step("retract_goal", WALLE))
+    assert ("C2", R2D2) in after.locks and ("M1", WALLE) not in after.locks, after.locks
+
+
+@pytest.mark.parametrize("semantics,due", [("cx", 16), ("paper", 15)])
+def test_next_event_is_a_promise_entering_the_lookahead_window(semantics: str, due: int) -> None:
+    """READY promised at 40 enters R2D2's 25 s window at 40 - 25 (+1 s under cx's strict
+    test) while R2D2 is formulating; once nobody formulates, only its expiry (41) is due."""
+    scn = scenario(Options(semantics=semantics), ready_offset=40)
+    s = run(scn, PROMISER)[-1]
+    assert s.agents[R2D2].phase == Phase.FORMULATING, s.agents[R2D2]
+    assert next_event(scn, s) == due, next_event(scn, s)
+    quiet = set_agent(s, R2D2, phase=Phase.ACTIVE)
+    assert next_event(scn, quiet) == 41, next_event(scn, quiet)
