@@ -7,8 +7,15 @@ import pytest
 
 from promisecheck.model.errors import InputError
 from promisecheck.model.formula import (
-    Promised, check_predicates, formulable, free_variables, ground, parse_formula)
-from test_formula import NOW, P, _track
+    CxTracker, Promised, check_predicates, formulable, free_variables, ground, parse_formula)
+from test_formula import NOW, P, fact, promise
+
+
+def _track(formula: str, steps: list[tuple[tuple[str, ...], tuple[str, ...]]]) -> list[Promised]:
+    """The CX tracker's values after each (facts true, active promises) update."""
+    tracker = CxTracker(ground(parse_formula(formula), {}))
+    return [tracker.update(frozenset(map(fact, fs)), [promise(p) for p in ps], NOW)
+            for fs, ps in steps]
 
 
 def test_until_tie_keeps_the_stored_promise() -> None:
