@@ -315,3 +315,19 @@ def test_next_event_is_a_promise_entering_the_lookahead_window(semantics: str, d
     assert next_event(scn, s) == due, next_event(scn, s)
     quiet = set_agent(s, R2D2, phase=Phase.ACTIVE)
     assert next_event(scn, quiet) == 41, next_event(scn, quiet)
+
+
+@pytest.mark.parametrize("semantics,kept", [("cx", True), ("paper", False)])
+def test_completed_goal_leaves_its_dni_promise_under_cx(semantics: str, kept: bool) -> None:
+    """A do-not-invalidate READY@10 outlives WALL-E's completed START under cx (an orphan until
+    it expires), not under paper; the encoding's successors are the executive's."""
+    spec = mini_spec("dni", Mini(options=Options(semantics=semantics)))
+    start = spec.goal_classes[0]
+    dni = replace(start, promises=tuple(replace(p, dni=True) for p in start.promises))
+    scn = compile_scenario(replace(spec, goal_classes=(dni,) + spec.goal_classes[1:]))
+    s = run(scn, PROMISER + (Step("start_action", WALLE, (("duration", 4),)),))[-1]
+    s = apply_step(scn, replace(s, now=5), Step("finish_action", WALLE))
+    after = apply_step(scn, s, Step("complete_goal", WALLE))
+    got = [(p.atom, p.valid_at) for p in after.agents[WALLE].orphans]
+    assert got == ([(("machine-in-state", ("M1", "READY")), 10)] if kept else []), got
+    assert z3_successors(Encoding(scn), s) == set(successors(scn, s))
