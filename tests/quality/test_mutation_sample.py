@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-SAMPLE, SEED, BUDGET = 5, 1, 600.0
+SAMPLE, SEED, BUDGET = 5, 1, 480.0
 SURVIVORS = {
     "model/executive.py": 0,
     "model/formula.py": 1,
