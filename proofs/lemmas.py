@@ -69,26 +69,43 @@ def candidates(enc: Encoding) -> list[Lemma]:
     return type_invariant(enc) + lock_table(enc)
 
 
-def houdini(system: UnboundedSystem, cands: list[Lemma], timeout_s: float = 60.0,
-            check: Callable[[z3.BoolRef, float], z3.CheckSatResult] | None = None) -> list[Lemma]:
-    """The largest subset of `cands` that holds initially and is inductive as a whole."""
-    ask = check or _sat
+def houdini(system: UnboundedSystem, cands: list[Lemma], timeout_s: float = 60.0) -> list[Lemma]:
+    """The largest subset of `cands` that holds initially and is inductive as a whole.
+
+    Batched: one query asks whether some candidate fails (initially, or after a step from
+    states where all survivors hold); every candidate the model falsifies is dropped at once,
+    until the query is unsat.  An unknown answer keeps no candidate (nothing unproved is used)."""
     init, t0 = system.init(), system.trans(0)
-    kept = [c for c in cands if ask(z3.And(init, z3.Not(c[1])), timeout_s) == z3.unsat]
-    while True:
-        conj = _and(t for _, t in kept)
-        survivors = [c for c in kept
-                     if ask(z3.And(conj, t0, z3.Not(shift(system, c[1], 0, 1))), timeout_s) == z3.unsat]
-        if len(survivors) == len(kept):
+    kept = _survivors(cands, lambda c: c[1], init, timeout_s)
+    while kept:
+        conj = _and(c for _, c in kept)
+        nxt = _survivors(kept, lambda c: shift(system, c[1], 0, 1), z3.And(conj, t0), timeout_s)
+        if len(nxt) == len(kept):
             return kept
-        kept = survivors
+        kept = nxt
+    return kept
 
 
-def _sat(query: z3.BoolRef, timeout_s: float) -> z3.CheckSatResult:
+def _survivors(cands: list[Lemma], term: Callable[[Lemma], z3.BoolRef], premise: z3.BoolRef,
+               timeout_s: float) -> list[Lemma]:
+    """The candidates no model of `premise` falsifies (as `term`), found by repeated batch
+    queries; [] when the solver cannot decide."""
     s = z3.SolverFor("QF_BV")
     s.set("timeout", max(1, int(timeout_s * 1000)))
-    s.add(query)
-    return s.check()
+    s.add(premise)
+    alive = list(cands)
+    while alive:
+        terms = [term(c) for c in alive]
+        with s:
+            s.add(z3.Not(_and(terms)))
+            res = s.check()
+            if res == z3.unsat:
+                return alive
+            if res == z3.unknown:
+                return []
+            m = s.model()
+            alive = [c for c, x in zip(alive, terms) if z3.is_true(m.eval(x, model_completion=True))]
+    return alive
 
 
 __all__ = ["type_invariant", "lock_table", "candidates", "houdini", "Lemma"]

@@ -89,3 +89,15 @@ def test_auto_takes_the_first_definitive_answer_of_either_engine():
     assert acyclic.status == "violated" and acyclic.trace is not None, acyclic
     assert exclusive.status == "proved", exclusive
     assert exclusive.certificate.confirmed, exclusive.certificate.checks
+
+
+def test_houdini_keeps_only_inductive_lemmas():
+    """The lock table (owner = a iff a acquired r) is inductive in scenario3; where a failed
+    goal keeps its locks (planted bug), an owner holds what no goal has acquired, and the
+    lemma is dropped rather than used."""
+    from promisecheck.proofs.lemmas import candidates, houdini, lock_table
+    for name, survives in (("scenario3", True), ("bug-lock-kept-on-failure", False)):
+        system = ScenarioSystem(entry(name).scenario())
+        kept = {n for n, _ in houdini(system, candidates(system.enc))}
+        table = {n for n, _ in lock_table(system.enc)}
+        assert (table <= kept) == survives, (name, table - kept)
