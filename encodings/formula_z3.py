@@ -154,7 +154,7 @@ def _unpromised(b: _Builder, sat: z3.BoolRef) -> ZPromised:
 
 
 def _cx_atom(b: _Builder, g: GAtom, kids: list[ZPromised]) -> ZPromised:
-    """F, U = the first minimal positive, negated promise, whatever the atom's truth (§5.2)."""
+    """F, U = the first minimal positive, negated promise, whatever the atom's truth (docs/cx.md §5.2)."""
     a = b.atom(g.atom)
     return ZPromised(a.value, a.promised, a.broken, a.promised_goals, a.broken_goals)
 
@@ -186,7 +186,7 @@ def _cx_or(b: _Builder, g: GOr, kids: list[ZPromised]) -> ZPromised:
 
 
 def _cx_quantifier(b: _Builder, g: GForall | GExists, kids: list[ZPromised]) -> ZPromised:
-    """Never promised (§5.3)."""
+    """Never promised (docs/cx.md §5.3)."""
     return _unpromised(b, (z3_all if isinstance(g, GForall) else z3_any)(k.sat for k in kids))
 
 
@@ -264,7 +264,7 @@ def z3_promised_times(g: GNode, atom_value: Callable[[Atom], z3.BoolRef],
 
 def z3_formulable(zp: ZPromised, now: z3.BitVecRef, lookahead: int,
                   semantics: Semantics = "cx", promises_enabled: bool = True) -> z3.BoolRef:
-    """The lookahead test (§6). cx: sat ∨ (F.has ∧ now ≤ F ∧ F − now < lt);
+    """The lookahead test (docs/cx.md §6). cx: sat ∨ (F.has ∧ now ≤ F ∧ F − now < lt);
     paper: sat ∨ (From.has ∧ From ≤ now + lt). Computed one bit wider than needed, so
     now + lt cannot wrap."""
     if semantics not in SEMANTICS:

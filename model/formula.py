@@ -4,8 +4,8 @@ Names are case-insensitive in PDDL and are normalised on input: predicate, type 
 names to lower case (``machine-in-state``, ``robot``, ``?m``), object names to upper case
 (``MACHINE1``), as ``xenonite.md`` writes them.
 
-Promise times follow ``cx-semantics.md`` §5. ``"cx"`` is what the CLIPS Executive computes
-(§5.2, §5.3; the history-dependent §5.4 is :class:`CxTracker`), ``"paper"`` is the paper's
+Promise times follow docs/cx.md §5. ``"cx"`` is what the CLIPS Executive computes
+(docs/cx.md §5.2, §5.3; the history-dependent §5.4 is :class:`CxTracker`), ``"paper"`` is the paper's
 definition, extended to the whole formula language. A time of ``None`` is the code's −1 and
 the paper's ∞. Goal lists are empty whenever their time is ``None``.
 """
@@ -240,7 +240,7 @@ class _Parser:
         return Equals(terms[0], terms[1], at=opened.at)
 
     def qualifier(self, opened: _Token, name: str) -> Formula | None:
-        """``(at start φ)``, ``(at end φ)``, ``(over all φ)`` are φ (§5.1); else None."""
+        """``(at start φ)``, ``(at end φ)``, ``(over all φ)`` are φ (docs/cx.md §5.1); else None."""
         word, after = self.peek(), self.peek(1)
         if word is None or after is None or after.text != "(" \
                 or word.text.lower() not in _QUALIFIERS.get(name, ()):
@@ -655,12 +655,12 @@ class _World:
 
 def _world(relevant: AbstractSet[Atom], facts: AbstractSet[Atom],
            promises: Iterable[PromiseView], now: int) -> _World:
-    """Index the promises on relevant atoms; valid-at −1 there never settles in the CX (§5.2)."""
+    """Index the promises on relevant atoms; valid-at −1 there never settles in the CX (docs/cx.md §5.2)."""
     index: dict[tuple[Atom, bool], tuple[_Time, ...]] = {}
     for p in (p for p in promises if p.atom in relevant):
         if p.valid_at < 0:
             raise ValueError(f"promise on {p.atom} with valid_at {p.valid_at}: only RESOURCES "
-                             "may use −1, on a predicate the CX never settles (§5.2)")
+                             "may use −1, on a predicate the CX never settles (docs/cx.md §5.2)")
         key = (p.atom, p.negated)
         index[key] = index.get(key, ()) + ((p.valid_at, (p.goal,)),)
     return _World(facts, index, now)
@@ -678,7 +678,7 @@ def promised_times(g: GNode, facts: AbstractSet[Atom], promises: Sequence[Promis
 
 
 def cx_root(g: GNode) -> GNode:
-    """The CX wraps a top-level atom (equality included) in a conjunction (§5.1)."""
+    """The CX wraps a top-level atom (equality included) in a conjunction (docs/cx.md §5.1)."""
     return GAnd((g,)) if isinstance(g, (GAtom, GEq)) else g
 
 
@@ -779,7 +779,7 @@ def _paper_and(kids: Sequence[Promised], now: int) -> Promised:
 
 def formulable(p: Promised, now: int, lookahead: int, semantics: Semantics = "cx",
                promises_enabled: bool = True) -> bool:
-    """The lookahead test (§6). cx: sat ∨ (F ≠ −1 ∧ now ≤ F ∧ F − now < lt);
+    """The lookahead test (docs/cx.md §6). cx: sat ∨ (F ≠ −1 ∧ now ≤ F ∧ F − now < lt);
     paper: sat ∨ From ≤ now + lt. Without promises both are sat."""
     if semantics not in SEMANTICS:
         raise ValueError(f"unknown semantics {semantics!r}; expected 'cx' or 'paper'")
@@ -790,13 +790,13 @@ def formulable(p: Promised, now: int, lookahead: int, semantics: Semantics = "cx
     return p.from_ <= now + lookahead
 
 
-# --- history (§5.4) -------------------------------------------------------------------------
+# --- history (docs/cx.md §5.4) --------------------------------------------------------------
 
 _Path = tuple[int, ...]
 
 
 class CxTracker:
-    """The CX's stored node values for one ground formula, updated as in §5.4.
+    """The CX's stored node values for one ground formula, updated as in docs/cx.md §5.4.
 
     Each update is one batch: the new facts and promises are in place, then every node is
     settled bottom-up, clear rules before set rules. A set rule fires only when it changes the
@@ -833,7 +833,7 @@ class CxTracker:
         return _cx_node(g, w)
 
     def _pick(self, atom: Atom, negated: bool, path: _Path, w: _World) -> _Time:
-        """Predicate level (§5.2): keep the stored time while a promise with exactly that time
+        """Predicate level (docs/cx.md §5.2): keep the stored time while a promise with exactly that time
         remains, else fall back; take the first minimal promise if it is earlier."""
         stored = self._picks.get((path, negated), _NEVER)
         offered = w.promises.get((atom, negated), ())

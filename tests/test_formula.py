@@ -1,4 +1,4 @@
-"""Tests of model/formula.py and cli/formula.py against cx-semantics.md §5 and §6."""
+"""Tests of model/formula.py and cli/formula.py against docs/cx.md §5 and docs/cx.md §6."""
 from __future__ import annotations
 
 import json
@@ -38,7 +38,7 @@ def fact(text: str):
 
 @dataclass(frozen=True)
 class Case:
-    """One row of §5.6: formula, facts true now, active promises, and the expected values."""
+    """One row of docs/cx.md §5.6: formula, facts true now, active promises, and the expected values."""
     id: str
     formula: str
     facts: tuple[str, ...]
@@ -123,7 +123,7 @@ def test_fresh_tracker_is_static_cx_on_examples(case: Case) -> None:
 
 
 def test_top_level_atom_is_wrapped_in_a_conjunction() -> None:
-    """§5.1: a lone true atom with a positive promise has no F, a false one has."""
+    """docs/cx.md §5.1: a lone true atom with a positive promise has no F, a false one has."""
     g = GAtom(make_atom("p"))
     promises = [promise("p +1010 G1")]
     got = promised_times(g, {make_atom("p")}, promises, NOW, "cx")
@@ -148,7 +148,7 @@ def test_inactive_promises_are_the_callers_business() -> None:
     assert got == P(False, None, "", None, ""), got
 
 
-# --- dynamic examples (§5.6 15-18, §5.4) ----------------------------------------------------
+# --- dynamic examples (docs/cx.md §5.6 examples 15-18, §5.4) --------------------------------
 
 def _track(formula: str, steps: list[tuple[tuple[str, ...], tuple[str, ...]]]) -> list[Promised]:
     tracker = CxTracker(ground(parse_formula(formula), {}))
@@ -199,7 +199,7 @@ def test_ex17_paper_takes_remaining_minimum() -> None:
 
 
 def test_ex17_order_dependence_other_child_loses_promise() -> None:
-    """§5.4: had the other child lost its promise, U would have stayed at the minimum."""
+    """docs/cx.md §5.4: had the other child lost its promise, U would have stayed at the minimum."""
     steps = [(("r1", "r2"), R_PROMISES), (("r1", "r2"), R_PROMISES[:1])]
     got = _track("(and (r1) (r2))", steps)[-1]
     assert got == P(True, None, "", 1015, "G1"), got
@@ -220,7 +220,7 @@ def test_ex18_goal_list_stale_when_time_unchanged() -> None:
 
 
 def test_predicate_keeps_stale_goal_while_an_equal_time_remains() -> None:
-    """§5.2: removal falls back only when no promise with exactly the stored time remains."""
+    """docs/cx.md §5.2: removal falls back only when no promise with exactly the stored time remains."""
     first, second = ("p +1010 G1", "p +1010 G2"), ("p +1010 G2",)
     got = _track("(and (p) (q))", [(("q",), first), (("q",), second)])
     assert got[-1] == P(False, 1010, "G1", None, ""), got
@@ -238,7 +238,7 @@ def test_disjunction_from_cleared_when_satisfied() -> None:
     assert got == [P(False, 1010, "G1", None, ""), P(True, None, "", None, "")], got
 
 
-# --- the lookahead test (§6) ----------------------------------------------------------------
+# --- the lookahead test (docs/cx.md §6) ----------------------------------------------------------------
 
 LOOKAHEAD_CASES = [
     # id, sat, now, from, lookahead, cx, paper

@@ -249,7 +249,7 @@ FORMULA_SETTINGS = settings(max_examples=1000, deadline=None, database=None,
 
 
 def static_inputs(semantics: str) -> Iterator[Input]:
-    """The worked examples of cx-semantics §5.6 (tests/test_formula.py) as inputs."""
+    """The worked examples of docs/cx.md §5.6 (tests/test_formula.py) as inputs."""
     for case in STATIC_CASES[semantics]:
         facts, views = case.world()
         promises = tuple((p.atom, p.negated, p.valid_at, True) for p in views)
