@@ -26,6 +26,7 @@ from promisecheck.cli.report import (
     quiet_stdout,
     report_violation,
 )
+from promisecheck.cli.sweep import register as register_sweep
 from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.simulate import DEFAULT_MAX_STEPS
@@ -647,6 +648,7 @@ def parser() -> argparse.ArgumentParser:
     _simulate_parser(sub)
     _check_parser(sub)
     _other_parsers(sub)
+    register_sweep(sub)
     return top
 
 
