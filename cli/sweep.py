@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Sequence
 
 from promisecheck.model.errors import InputError
-from promisecheck.proofs.jobs import ENGINES, Job, holds, run_jobs
+from promisecheck.proofs.jobs import ENGINES, Job, run_jobs
 
 CLI = "command line"
 EXIT_OK, EXIT_VIOLATED, EXIT_UNKNOWN = 0, 1, 2
@@ -219,10 +219,36 @@ def register(sub) -> None:
     q = sub.add_parser("synthesize", help="the smallest (or largest) value for which P holds")
     _scenario_args(q)
     q.add_argument("--param", required=True, metavar="NAME", help="the parameter to search")
-    q.add_argument("--range", default=None, metavar="LO..HI", help="values to search (default 0..40)")
+    q.add_argument("--range", default=None, metavar="LO..HI",
+                   help="values to search (default 0..40)")
     q.add_argument("--largest", action="store_true", help="the largest value instead")
-    q.add_argument("--grid", type=int, default=6, help="grid points checked for monotonicity")
+    q.add_argument("--grid", type=_at_least(2), default=6,
+                   help="grid points checked for monotonicity")
     q.set_defaults(func=cmd_synthesize)
+
+
+def _at_least(low: int):
+    """An argparse type: an integer >= low."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got '{text[:40]}'") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {value}")
+        return value
+    parse.__name__ = "integer"
+    return parse
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got '{text[:40]}'") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number of seconds > 0, got {text}")
+    return value
 
 
 def _scenario_args(p: argparse.ArgumentParser) -> None:
@@ -231,11 +257,12 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robots", type=int, default=None, help="xenonite only (default 3)")
     p.add_argument("--containers", type=int, default=None, help="xenonite only (default 5)")
     p.add_argument("--property", action="append", required=True, help="a property (repeatable)")
-    p.add_argument("--depth", type=int, default=None,
+    p.add_argument("--depth", type=_at_least(0), default=None,
                    help="BMC depth, or max k of kind (default: the catalogue entry's; xenonite 2)")
     p.add_argument("--engine", choices=ENGINES, default="bmc")
-    p.add_argument("--budget", type=float, default=None, help="seconds per point (default none)")
-    p.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    p.add_argument("--budget", type=_positive, default=None,
+                   help="seconds per point (default none)")
+    p.add_argument("--workers", type=_at_least(1), default=1, help="local processes (default 1)")
     p.add_argument("--cluster", default=None, metavar="ADDRESS",
                    help="a Dask scheduler, e.g. tcp://host:8786 (needs the [cluster] extra)")
 

@@ -117,8 +117,8 @@ class Search:
                 bad = mid
         word = "largest" if self.largest else "smallest"
         print(f"{word} {self.name} for which {self.prop} holds: {good}")
-        print(f"  (bisection between grid values; monotone on the grid, not checked at every "
-              f"value between)")
+        print("  (bisection between grid values; monotone on the grid, not checked at every "
+              "value between)")
         self.witness(good)
         self.witness(bad)
         return EXIT_OK

@@ -54,12 +54,16 @@ def build(job: Job):
 def run_job(job: Job) -> dict:
     """Check one point; the record is JSON (statuses as their printed words, violations with
     the replayed trace as program text).  Bad input at a point is recorded, not raised."""
+    from promisecheck.proofs.verdict import INTERRUPTED
     start = time.monotonic()
     try:
         verdicts = {n: _record(v) for n, v in _verdicts(job).items()}
     except PromisecheckError as exc:
         verdicts = {p: {"status": "unknown", "depth": -1, "reason": f"bad point: {exc}",
-                        "seconds": 0.0, "trace": None} for p in job.properties}
+                        "seconds": 0.0, "text": f"unknown: bad point: {exc}", "trace": None}
+                    for p in job.properties}
+    if any(v["reason"] == INTERRUPTED for v in verdicts.values()):
+        raise KeyboardInterrupt   # an interrupted point is not done: --resume must redo it
     return {"point": dict(job.point), "key": job.key(), **job.setup(),
             "verdicts": verdicts, "seconds": round(time.monotonic() - start, 3)}
 
@@ -110,17 +114,21 @@ def run_jobs(jobs: list[Job], workers: int = 1, cluster: str | None = None,
 
 def _on_pool(jobs: list[Job], workers: int) -> Iterable[dict]:
     """A local process pool (spawned processes: z3 contexts are not shared across a fork)."""
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+    try:
         futures = [pool.submit(run_job, j) for j in jobs]
         for f in as_completed(futures):
             yield f.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _on_cluster(jobs: list[Job], address: str) -> Iterable[dict]:
     """A Dask cluster's scheduler at `address` (tcp://host:8786); every worker needs
     promisecheck installed (`pip install promisecheck[cluster]`)."""
     try:
-        from distributed import Client, as_completed as dask_completed
+        from distributed import Client
+        from distributed import as_completed as dask_completed
     except ImportError:
         raise InputError("--cluster needs Dask: pip install 'promisecheck[cluster]'",
                          source="command line") from None

@@ -7,6 +7,7 @@ import importlib
 import json
 
 import pytest
+
 from promisecheck.cli.synthesize import Search, grid_values
 from promisecheck.model.errors import InputError
 from promisecheck.proofs.jobs import Job, build, run_job
