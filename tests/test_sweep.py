@@ -181,3 +181,18 @@ def test_a_bad_point_value_is_bad_input(capsys) -> None:
     rec = run_job(Job("xenonite", (("robots", 2), ("containers", 2)), (("robots", 12),),
                       ("promises_kept",), 0))
     assert rec["verdicts"]["promises_kept"]["status"] == "unknown", rec
+
+
+def test_an_interrupted_point_is_not_recorded_as_done(capsys, tmp_path, monkeypatch) -> None:
+    """Ctrl-C leaves BMC's open properties unknown with reason "interrupted": such a point
+    must not reach the results file, or --resume would skip it."""
+    jobs = importlib.import_module("promisecheck.proofs.jobs")
+    from promisecheck.proofs.verdict import INTERRUPTED, UNKNOWN, Verdict
+    scn = build(Job("promise-late", (), (), ("promises_kept",), 1))
+    monkeypatch.setattr(jobs, "_verdicts", lambda job: {
+        "promises_kept": (scn, Verdict("promises_kept", UNKNOWN, 0, INTERRUPTED))})
+    out = tmp_path / "r.jsonl"
+    code, _, err = run(capsys, "sweep", *PROMISE_LATE, "--param", "offset[START-MACHINE:0]=5",
+                       "--out", str(out))
+    assert code == 2 and "interrupted" in err, (code, err)
+    assert out.read_text() == "", out.read_text()
