@@ -133,7 +133,7 @@ def _on_cluster(jobs: list[Job], address: str) -> Iterable[dict]:
         raise InputError("--cluster needs Dask: pip install 'promisecheck[cluster]'",
                          source="command line") from None
     try:
-        client = Client(address, timeout=20)
+        client = Client(address, timeout=10)
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputError(f"--cluster: cannot reach a Dask scheduler at '{address}': {exc}",
                          source="command line") from None
