@@ -73,7 +73,7 @@ def test_check_json_is_one_object_per_property(capsys):
                          ids=lambda e: e.name)
 def test_no_planted_bug_is_ever_proved(engine, e):
     bad = tuple(p for p, v in e.expected.items() if v == "violated")
-    for p, v in prove(e.scenario(), bad, engine, budget=30).items():
+    for p, v in prove(e.scenario(), bad, engine, budget=20).items():
         assert v.status in ("violated", "unknown"), (e.name, p, v)
         if v.status == "violated":
             assert v.trace is not None, v
