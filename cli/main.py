@@ -31,6 +31,8 @@ from promisecheck.model.scenario import Scenario
 from promisecheck.model.simulate import DEFAULT_MAX_STEPS
 from promisecheck.proofs.bmc import SOLVERS
 from promisecheck.proofs.explicit import DEFAULT_MAX_STATES
+from promisecheck.proofs.swarm import DEFAULT_K as SWARM_K
+from promisecheck.proofs.swarm import DEFAULT_STARTS as SWARM_STARTS
 
 EXIT_OK, EXIT_VIOLATED, EXIT_UNKNOWN, EXIT_INPUT = 0, 1, 2, 3
 MAX_DEPTH = 100_000
@@ -98,6 +100,8 @@ def _scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
         opts = replace(opts, pending_timeout=timeout)
     if getattr(args, "semantics", None):
         opts = replace(opts, semantics=args.semantics)
+    if getattr(args, "may_stall", None):
+        spec = _with_stalls(spec, args.may_stall)
     return compile_scenario(replace(spec, options=opts))
 
 
@@ -302,6 +306,12 @@ def _check_engine_options(args: argparse.Namespace) -> None:
     if args.engine != "bmc":
         _refuse_unless(args.solver is None,
                        f"--solver applies to --engine bmc only, not {args.engine}")
+    if args.engine != "swarm":
+        for opt in ("missions", "starts_per_mission"):
+            _refuse_unless(getattr(args, opt) is None,
+                           f"--{opt.replace('_', '-')} applies to --engine swarm only")
+    if args.depth is None:
+        args.depth = SWARM_K if args.engine == "swarm" else 30
     if args.engine != "bfs":
         _refuse_unless(args.max_states is None,
                        f"--max-states applies to --engine bfs only ({args.engine} stores no states)")
@@ -333,6 +343,8 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
         found = check_explicit(scn, props, args.depth, budget=args.budget, progress=states,
                                max_states=limit)
         return {v.property: v for v in found}
+    if args.engine == "swarm":
+        return _run_swarm(args, scn, props)
     from promisecheck.proofs.bmc import bmc
 
     def progress(pr) -> None:
@@ -344,13 +356,49 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
     return bmc(scn, props, args.depth, args.budget, progress, solver=args.solver or SOLVERS[0])
 
 
+def _run_swarm(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...]) -> dict:
+    """The swarm engine, with a progress line on stderr per mission and per start state."""
+    from promisecheck.proofs.swarm import swarm
+
+    def progress(pr) -> None:
+        if getattr(pr, "building", ""):
+            print(f"building    {pr.seconds:7.1f} s  {pr.building}", file=sys.stderr, flush=True)
+            return
+        if hasattr(pr, "coverage"):
+            c = pr.coverage
+            print(f"swarm {pr.seconds:7.1f} s  {c.missions} missions, {c.starts} starts, "
+                  f"{c.distinct} states  {pr.event}", file=sys.stderr, flush=True)
+    per = SWARM_STARTS if args.starts_per_mission is None else args.starts_per_mission
+    return swarm(scn, props, args.depth, args.budget, progress, max_missions=args.missions,
+                 starts_per_mission=per)
+
+
+def _with_stalls(spec, robots: Sequence[str]):
+    """The spec with each named robot (by name or index) allowed to stall."""
+    from dataclasses import replace
+    names = [a.name for a in spec.agents]
+    chosen = set()
+    for r in robots:
+        if r.isdigit() and int(r) < len(names):
+            chosen.add(int(r))
+        elif r in names:
+            chosen.add(names.index(r))
+        else:
+            raise InputError(f"--may-stall {r}: expected a robot's name ({', '.join(names)}) "
+                             f"or index 0..{len(names) - 1}", source=CLI)
+    agents = tuple(replace(a, may_stall=a.may_stall or i in chosen)
+                   for i, a in enumerate(spec.agents))
+    return replace(spec, agents=agents)
+
+
 def _scenario_args(args: argparse.Namespace) -> dict:
     """What an ITF trace records to rebuild the scenario: xenonite's sizes as used (defaults
     filled in), none for a catalogue scenario."""
     xen = args.scenario == "xenonite"
     sizes = {k: (getattr(args, k, None) or v) if xen else None for k, v in XENONITE_DEFAULTS.items()}
     return {"scenario": args.scenario, **sizes,
-            **{k: getattr(args, k, None) for k in ("semantics", "pending_timeout", "no_timeouts")}}
+            **{k: getattr(args, k, None) for k in ("semantics", "pending_timeout", "no_timeouts")},
+            **({"may_stall": list(args.may_stall)} if getattr(args, "may_stall", None) else {})}
 
 
 # ------------------------------------------------------------------------------------ replay
@@ -407,7 +455,7 @@ def _replay_scenario(sa: dict, src: str) -> Scenario:
 
 _REPLAY_ARGS: dict[str, tuple[type, ...]] = {
     "scenario": (str,), "configuration": (str,), "robots": (int,), "containers": (int,),
-    "semantics": (str,), "pending_timeout": (int,), "no_timeouts": (bool,)}
+    "semantics": (str,), "pending_timeout": (int,), "no_timeouts": (bool,), "may_stall": (list,)}
 
 
 def _replay_namespace(sa: dict) -> argparse.Namespace:
@@ -428,7 +476,8 @@ def _replay_namespace(sa: dict) -> argparse.Namespace:
                               robots=given("robots", 3) if xen else None,
                               containers=given("containers", 5) if xen else None,
                               semantics=sa.get("semantics"), pending_timeout=sa.get("pending_timeout"),
-                              no_timeouts=bool(sa.get("no_timeouts")))
+                              no_timeouts=bool(sa.get("no_timeouts")),
+                              may_stall=[str(r) for r in sa.get("may_stall") or []])
 
 
 # ------------------------------------------------------------------------------------ formula, pddl
@@ -540,13 +589,16 @@ def _check_parser(sub) -> None:
     p = sub.add_parser("check", help="bounded model checking of the properties")
     _add_scenario_args(p)
     p.add_argument("--property", action="append", default=[])
-    p.add_argument("--depth", type=_integer(0, MAX_DEPTH), default=30)
+    p.add_argument("--depth", type=_integer(0, MAX_DEPTH), default=None,
+                   help="bmc/bfs: the depth (default 30); kind: the largest k; swarm: BMC steps "
+                        f"from each start state (default {SWARM_K})")
     p.add_argument("--budget", type=_seconds, default=None, help="time budget in seconds")
-    p.add_argument("--engine", choices=("bmc", "bfs", "kind", "pdr"), default="bmc",
+    p.add_argument("--engine", choices=("bmc", "bfs", "kind", "pdr", "swarm"), default="bmc",
                    help="bmc: bounded SMT (default); bfs: explicit-state search, small scenarios "
                         "only; kind: k-induction up to k = --depth; pdr: IC3/PDR (z3 Spacer). "
                         "kind and pdr prove for all depths, with certificates re-checked by z3 "
-                        "and yices")
+                        "and yices; swarm: BMC for --depth steps from states along many "
+                        "simulated missions (finds deep violations, proves nothing)")
     p.add_argument("--certificates", default=None, metavar="DIR",
                    help="kind/pdr: write each proved property's certificate to DIR/PROPERTY.cert.json")
     p.add_argument("--json", action="store_true",
@@ -557,6 +609,14 @@ def _check_parser(sub) -> None:
     p.add_argument("--max-states", type=_integer(1), default=None,
                    help=f"bfs only: give up (unknown) beyond this many states "
                         f"(default {DEFAULT_MAX_STATES})")
+    p.add_argument("--missions", type=_integer(1), default=None,
+                   help="swarm only: stop after this many simulated missions (default: until "
+                        "the budget runs out)")
+    p.add_argument("--starts-per-mission", type=_integer(1), default=None,
+                   help=f"swarm only: start states taken from each mission (default {SWARM_STARTS})")
+    p.add_argument("--may-stall", action="append", default=[], metavar="ROBOT",
+                   help="this robot (name or index) may fall silent while its goal is "
+                        "dispatched (failure injection); repeatable")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--pending-timeout", type=_integer(0), default=None)
     g.add_argument("--no-timeouts", action="store_true")

@@ -1,0 +1,376 @@
+"""Swarm search: bounded model checking from concrete states deep in simulated missions.
+
+BMC from the initial state reaches the first few steps of a mission of a thousand.  Following
+Holzmann's swarm verification for SPIN (many small, independent, differently seeded searches
+that together cover more than one big search can in the same time), this engine simulates
+many diverse missions (seeds, both schedulers, failure-injection rates), takes start states
+spread over each mission (deduplicated), and asks BMC for `k` steps from each of them.  A
+start state is a constant initial state, which the solver propagates at once: far cheaper
+than a symbolic one.
+
+One encoding (horizon: the missions' time bound plus k jumps) and one incremental z3 solver
+serve every start: start state j is `lit_j ⇒ state_equals(sv(0), s_j)`, transition i is
+`t_i ⇒ T(i)`, and a query at depth d assumes lit_j and t_0..t_{d-1} only, so a state without
+successors (a deadlock) is still reachable at depth d < k, and clauses learned from one start
+help the next.
+
+A violation is the mission's prefix up to the start state plus the model's suffix, replayed
+end to end on the executive from the scenario's initial state (`ScenarioSystem.confirm`):
+only then is it reported, at depth = the whole trace's length.  Without one the verdict is
+unknown ("not exhaustive"), never "no counterexample up to depth": the missions sample the
+state space.  The initial state is always the first start, so the depth of an unknown
+verdict is the depth checked from the initial state on all paths.
+"""
+from __future__ import annotations
+
+import random
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterator
+
+import z3
+from promisecheck.encodings.formula_z3 import z3_any
+from promisecheck.encodings.layout import (
+    decode_state,
+    encode_state,
+    max_jump,
+    model_values,
+    state_equals,
+)
+from promisecheck.encodings.transition import Encoding
+from promisecheck.model.errors import PromisecheckError
+from promisecheck.model.scenario import Scenario
+from promisecheck.model.simulate import EFFECTS_FIRST, Chooser, Run, simulate
+from promisecheck.model.state import State, Step
+from promisecheck.proofs.bmc import BudgetExhausted, build_watch
+from promisecheck.proofs.system import ScenarioSystem
+from promisecheck.proofs.verdict import (
+    INTERRUPT_REASONS,
+    INTERRUPTED,
+    UNKNOWN,
+    VIOLATED,
+    Counterexample,
+    Progress,
+    Verdict,
+)
+from promisecheck.properties.claims import CLAIMS, PROPERTIES
+
+DEFAULT_K = 4
+"""BMC steps from each start state (`check --engine swarm --depth`)."""
+DEFAULT_STARTS = 8
+"""Start states taken from each mission, spread over it."""
+DEFAULT_MISSION_STEPS = 2000
+"""A mission is cut after this many steps (a random-scheduler mission can run to 4000+)."""
+
+FAILURE_RATES: tuple[tuple[str, float, float], ...] = (
+    ("default", 0.02, 0.33), ("none", 0.0, 0.0), ("heavy", 0.25, 1.0))
+"""(name, weight of stall_agent, weight of fail_action) against 1.0 for every other step:
+the simulator's own rates, no failures, and many (a robot that may stall soon does)."""
+SCHEDULERS = ("effects-first", "random")
+SATURATED = 20
+"""The swarm stops when this many missions in a row reach no state it has not seen (without
+a budget or --missions it would otherwise never end on a small scenario)."""
+
+
+@dataclass(frozen=True)
+class Mission:
+    """One member of the swarm: how its mission is simulated."""
+    seed: int
+    scheduler: str
+    failures: str
+
+    def describe(self) -> str:
+        return f"seed {self.seed} {self.scheduler} failures {self.failures}"
+
+
+def missions(count: int | None = None) -> Iterator[Mission]:
+    """Seeds 0, 1, …, each with the next scheduler and failure rate in turn, so that any
+    prefix of the swarm mixes them (SPIN's swarm varies its seeds and search orders the same
+    way: independent members, different choices)."""
+    i = 0
+    while count is None or i < count:
+        yield Mission(i, SCHEDULERS[i % len(SCHEDULERS)],
+                      FAILURE_RATES[(i // len(SCHEDULERS)) % len(FAILURE_RATES)][0])
+        i += 1
+
+
+def mission_chooser(rng: random.Random, mission: Mission) -> Chooser:
+    """Weighted random choice with the mission's failure rates; effects-first picks among
+    the steps that end actions and goals first, as the simulator's own scheduler does."""
+    rates = {name: (stall, fail) for name, stall, fail in FAILURE_RATES}
+    stall, fail = rates[mission.failures]
+
+    def weight(st: Step) -> float:
+        return stall if st.name == "stall_agent" else fail if st.name == "fail_action" else 1.0
+
+    def choose(steps: list[Step]) -> Step:
+        if mission.scheduler == "effects-first":
+            steps = [st for st in steps if st.name in EFFECTS_FIRST] or steps
+        weights = [weight(st) for st in steps]
+        if sum(weights) <= 0:
+            weights = [1.0] * len(steps)
+        return rng.choices(steps, weights)[0]
+    return choose
+
+
+def spread(length: int, n: int, rng: random.Random) -> list[int]:
+    """n positions in 0..length (the mission's states), evenly spaced from a random offset,
+    the last state always among them."""
+    if length <= 0 or n <= 0:
+        return [0]
+    gap = max(1, length // n)
+    first = rng.randrange(gap)
+    return sorted(set(range(first, length + 1, gap)) | {length})
+
+
+@dataclass
+class Coverage:
+    """What the swarm looked at: reported with every verdict and progress line."""
+    k: int
+    missions: int = 0
+    starts: int = 0
+    distinct: int = 0
+    deepest_start: int = 0
+
+    def describe(self) -> str:
+        return (f"{self.missions} missions, {self.starts} start states × {self.k} steps, "
+                f"{self.distinct} distinct states seen, deepest start at step "
+                f"{self.deepest_start}")
+
+
+@dataclass
+class SwarmProgress:
+    """One line per finished job: a mission simulated or a start state searched."""
+    seconds: float
+    coverage: Coverage
+    event: str
+    open: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Start:
+    """A start state and the mission prefix that reaches it."""
+    states: list[State]
+    steps: list[Step]
+    mission: Mission
+
+    @property
+    def state(self) -> State:
+        return self.states[-1]
+
+
+class Interrupted(KeyboardInterrupt):
+    """z3 was interrupted in a query (Ctrl-C)."""
+
+
+class _OutOfTime(Exception):
+    """A query came back unknown because the budget ran out."""
+
+
+class StartSearch:
+    """The one encoding and incremental solver every start state shares."""
+
+    def __init__(self, scn: Scenario, k: int, max_start_now: int,
+                 on_build: Callable[[str, int, int], None] | None = None) -> None:
+        self.scn, self.k = scn, k
+        self.system = ScenarioSystem(scn)
+        self.enc = Encoding(scn, max_start_now + k * max_jump(scn), on_build)
+        self.solver = z3.SolverFor("QF_BV")
+        self.trans_lits = []
+        for i in range(k):
+            lit = z3.Bool(f"swarm_T@{i}")
+            self.solver.add(z3.Implies(lit, self.enc.transition(i)))
+            self.trans_lits.append(lit)
+        self.starts = 0
+        self.queries = 0
+
+    def bads(self, names: list[str], d: int) -> list[tuple[str, str, int, z3.BoolRef]]:
+        """(property, kind, position, bad term) of every claim that can fire at depth d."""
+        out = []
+        for name in names:
+            for claim in CLAIMS[name]:
+                if claim.kind == "state":
+                    out.append((name, "state", d, claim.at(self.enc, d)))
+                elif d > 0:
+                    out.append((name, "step", d - 1, claim.at(self.enc, d - 1)))
+        return out
+
+    def ask(self, assume: list[z3.BoolRef], bad: z3.BoolRef, deadline: float | None
+            ) -> z3.CheckSatResult:
+        self.queries += 1
+        q = z3.Bool(f"swarm_q{self.queries}")
+        self.solver.add(z3.Implies(q, bad))
+        if deadline is not None:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise _OutOfTime()
+            self.solver.set("timeout", max(1, int(left * 1000)))
+        res = self.solver.check(*assume, q)
+        if res == z3.unknown:
+            reason = self.solver.reason_unknown()
+            if reason in INTERRUPT_REASONS and (deadline is None or time.monotonic() < deadline - 0.05):
+                raise Interrupted(f"z3: {reason}")
+            raise _OutOfTime()
+        return res
+
+    def search(self, start: Start, open_: list[str], deadline: float | None
+               ) -> tuple[dict[str, Counterexample], list[str], int]:
+        """BMC for k steps from the start state: the confirmed counterexamples per property,
+        the rejections, and the last depth fully checked."""
+        self.starts += 1
+        lit = z3.Bool(f"swarm_start{self.starts}")
+        self.solver.add(z3.Implies(lit, state_equals(self.enc.sv(0),
+                                                     encode_state(self.enc.lay, start.state))))
+        found: dict[str, Counterexample] = {}
+        rejected: list[str] = []
+        checked = -1
+        for d in range(self.k + 1):
+            names = [n for n in open_ if n not in found]
+            bads = self.bads(names, d)
+            assume = [lit] + self.trans_lits[:d]
+            if bads and self.ask(assume, z3_any([b for *_, b in bads]), deadline) == z3.sat:
+                for name, kind, at, bad in bads:
+                    if name in found or self.ask(assume, bad, deadline) != z3.sat:
+                        continue
+                    cex = self.confirm(start, self.solver.model(), name, kind, at)
+                    if isinstance(cex, str):
+                        rejected.append(f"{name}: {cex}")
+                    else:
+                        found[name] = cex
+            checked = d
+            if len(found) == len(open_):
+                break
+        return found, rejected, checked
+
+    def confirm(self, start: Start, model: z3.ModelRef, name: str, kind: str, at: int
+                ) -> Counterexample | str:
+        """The prefix plus the decoded suffix, replayed as one trace from the initial state."""
+        length = at + 1 if kind == "step" else at
+        enc = self.enc
+        try:
+            steps = [enc.decode_step(model, t) for t in range(length)]
+            states = [decode_state(enc.lay, model_values(enc.sv(t), model))
+                      for t in range(length + 1)]
+        except (PromisecheckError, ValueError, KeyError, IndexError) as exc:
+            return f"the model does not decode to executive steps and states: {exc}"
+        if states[0] != start.state:
+            return "the model's state 0 is not the start state"
+        return self.system.confirm(name, kind, start.steps + steps, start.states[:-1] + states)
+
+
+def _simulate(scn: Scenario, mission: Mission, max_steps: int, deadline: float | None) -> Run:
+    budget = None if deadline is None else max(0.01, deadline - time.monotonic())
+    rng = random.Random(mission.seed)
+    return simulate(scn, mission.seed, max_steps=max_steps, chooser=mission_chooser(rng, mission),
+                    budget=budget)
+
+
+def swarm(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, k: int = DEFAULT_K,
+          budget: float | None = None, progress: Callable[[object], None] | None = None,
+          max_missions: int | None = None, starts_per_mission: int = DEFAULT_STARTS,
+          mission_steps: int = DEFAULT_MISSION_STEPS) -> dict[str, Verdict]:
+    """Search for violations of `properties` by BMC for `k` steps from start states on
+    simulated missions, until each is violated, the budget runs out, or `max_missions`
+    missions are done.  `progress` gets a Progress while the encoding is built and a
+    SwarmProgress per mission and per start state."""
+    t0 = time.monotonic()
+    deadline = None if budget is None else t0 + budget
+    cov = Coverage(k)
+    verdicts: dict[str, Verdict] = {}
+    open_ = list(properties)
+    state = _SwarmRun(scn, k, cov, verdicts, open_, t0, deadline, progress)
+    try:
+        state.search = StartSearch(scn, k, scn.spec.horizon, build_watch(budget, progress))
+        state.run(max_missions, starts_per_mission, mission_steps)
+        return state.close(state.exhausted_reason())
+    except (KeyboardInterrupt, Interrupted):
+        return state.close(INTERRUPTED)
+    except BudgetExhausted as exc:
+        return state.close(str(exc))
+    except _OutOfTime:
+        return state.close(state.exhausted_reason(f"time budget of {budget:g} s ran out; "))
+
+
+@dataclass
+class _SwarmRun:
+    """One swarm call's bookkeeping."""
+    scn: Scenario
+    k: int
+    cov: Coverage
+    verdicts: dict[str, Verdict]
+    open_: list[str]
+    t0: float
+    deadline: float | None
+    progress: Callable[[object], None] | None
+    search: StartSearch | None = None
+    init_checked: int = -1
+    saturated: bool = False
+    rejected: list[str] = field(default_factory=list)
+
+    def tell(self, event: str) -> None:
+        if self.progress is not None:
+            self.progress(SwarmProgress(time.monotonic() - self.t0, self.cov, event,
+                                        list(self.open_)))
+
+    def out_of_time(self) -> bool:
+        return self.deadline is not None and time.monotonic() >= self.deadline
+
+    def run(self, max_missions: int | None, per_mission: int, mission_steps: int) -> None:
+        seen: set[State] = set()
+        used: set[State] = set()
+        stale = 0
+        for mission in missions(max_missions):
+            if not self.open_ or self.out_of_time() or stale >= SATURATED:
+                self.saturated = stale >= SATURATED
+                return
+            sim = _simulate(self.scn, mission, mission_steps, self.deadline)
+            stale = 0 if any(s not in seen for s in sim.states) else stale + 1
+            seen.update(sim.states)
+            self.cov.missions += 1
+            self.cov.distinct = len(seen)
+            self.tell(f"mission {mission.describe()}: {len(sim.steps)} steps, {sim.status}")
+            rng = random.Random(mission.seed)
+            positions = spread(len(sim.steps), per_mission, rng)
+            if self.cov.missions == 1:
+                positions = sorted(set(positions) | {0})
+            for pos in positions:
+                if not self.open_ or self.out_of_time():
+                    return
+                if sim.states[pos] in used:
+                    continue
+                used.add(sim.states[pos])
+                self.one_start(Start(sim.states[:pos + 1], sim.steps[:pos], mission), pos)
+
+    def one_start(self, start: Start, pos: int) -> None:
+        found, rejected, checked = self.search.search(start, self.open_, self.deadline)
+        if pos == 0:
+            self.init_checked = checked
+        self.cov.starts += 1
+        self.cov.deepest_start = max(self.cov.deepest_start, pos)
+        self.rejected += rejected
+        for name, cex in found.items():
+            self.verdicts[name] = Verdict(name, VIOLATED, len(cex.steps), cex.message, cex,
+                                          seconds=time.monotonic() - self.t0)
+            self.open_.remove(name)
+        what = "; ".join(f"{n} violated at depth {len(c.steps)} (prefix {pos} + BMC "
+                         f"{len(c.steps) - pos})" for n, c in found.items()) or "no violation"
+        self.tell(f"start at step {pos} of mission {start.mission.describe()}: {what}")
+
+    def exhausted_reason(self, why: str = "") -> str:
+        note = f"; {len(self.rejected)} counterexamples rejected ({self.rejected[0]})" \
+            if self.rejected else ""
+        sat = f"; the last {SATURATED} missions found no new state" if self.saturated else ""
+        return (f"{why}swarm: no violation found in {self.cov.starts} start states × {self.k} "
+                f"steps (not exhaustive): {self.cov.describe()}{sat}{note}")
+
+    def close(self, reason: str) -> dict[str, Verdict]:
+        for name in list(self.open_):
+            self.verdicts[name] = Verdict(name, UNKNOWN, self.init_checked, reason,
+                                          seconds=time.monotonic() - self.t0)
+            self.open_.remove(name)
+        return self.verdicts
+
+
+__all__ = ["swarm", "missions", "Mission", "Coverage", "SwarmProgress", "StartSearch", "Start",
+           "spread", "mission_chooser", "DEFAULT_K", "DEFAULT_STARTS", "DEFAULT_MISSION_STEPS",
+           "FAILURE_RATES", "Progress"]
