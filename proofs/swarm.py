@@ -133,9 +133,8 @@ class Coverage:
     deepest_start: int = 0
 
     def describe(self) -> str:
-        return (f"{self.missions} missions, {self.starts} start states × {self.k} steps, "
-                f"{self.distinct} distinct states seen, deepest start at step "
-                f"{self.deepest_start}")
+        return (f"{self.missions} missions, {self.distinct} distinct states seen, deepest "
+                f"start at step {self.deepest_start}")
 
 
 @dataclass
@@ -361,7 +360,7 @@ class _SwarmRun:
             if self.rejected else ""
         sat = f"; the last {SATURATED} missions found no new state" if self.saturated else ""
         return (f"{why}swarm: no violation found in {self.cov.starts} start states × {self.k} "
-                f"steps (not exhaustive): {self.cov.describe()}{sat}{note}")
+                f"steps (not exhaustive; {self.cov.describe()}{sat}){note}")
 
     def close(self, reason: str) -> dict[str, Verdict]:
         for name in list(self.open_):
