@@ -18,8 +18,8 @@ A violation is the mission's prefix up to the start state plus the model's suffi
 end to end on the executive from the scenario's initial state (`ScenarioSystem.confirm`):
 only then is it reported, at depth = the whole trace's length.  Without one the verdict is
 unknown ("not exhaustive"), never "no counterexample up to depth": the missions sample the
-state space.  The initial state is always the first start, so the depth of an unknown
-verdict is the depth checked from the initial state on all paths.
+state space.  The depth of an unknown verdict is the depth checked on all paths from the
+initial state when that was one of the starts, else -1.
 """
 from __future__ import annotations
 
@@ -59,11 +59,13 @@ DEFAULT_K = 4
 """BMC steps from each start state (`check --engine swarm --depth`)."""
 DEFAULT_STARTS = 8
 """Start states taken from each mission, spread over it."""
+DEFAULT_START_LIMIT = 30.0
+"""Seconds one start state's BMC may take before the swarm gives it up and moves on."""
 DEFAULT_MISSION_STEPS = 2000
 """A mission is cut after this many steps (a random-scheduler mission can run to 4000+)."""
 
 FAILURE_RATES: tuple[tuple[str, float, float], ...] = (
-    ("default", 0.02, 0.33), ("none", 0.0, 0.0), ("heavy", 0.25, 1.0))
+    ("default", 0.02, 0.33), ("heavy", 0.25, 1.0), ("none", 0.0, 0.0))
 """(name, weight of stall_agent, weight of fail_action) against 1.0 for every other step:
 the simulator's own rates, no failures, and many (a robot that may stall soon does)."""
 SCHEDULERS = ("effects-first", "random")
@@ -115,7 +117,7 @@ def mission_chooser(rng: random.Random, mission: Mission) -> Chooser:
 
 def spread(length: int, n: int, rng: random.Random) -> list[int]:
     """n positions in 0..length (the mission's states), evenly spaced from a random offset,
-    the last state always among them."""
+    the last state always among them (a mission that ends in a deadlock ends there)."""
     if length <= 0 or n <= 0:
         return [0]
     gap = max(1, length // n)
@@ -166,6 +168,10 @@ class _OutOfTime(Exception):
     """A query came back unknown because the budget ran out."""
 
 
+class _StartTimedOut(Exception):
+    """A query came back unknown because the start state's own time limit ran out."""
+
+
 class StartSearch:
     """The one encoding and incremental solver every start state shares."""
 
@@ -182,6 +188,7 @@ class StartSearch:
             self.trans_lits.append(lit)
         self.starts = 0
         self.queries = 0
+        self.timed_out = 0
 
     def bads(self, names: list[str], d: int) -> list[tuple[str, str, int, z3.BoolRef]]:
         """(property, kind, position, bad term) of every claim that can fire at depth d."""
@@ -194,28 +201,41 @@ class StartSearch:
                     out.append((name, "step", d - 1, claim.at(self.enc, d - 1)))
         return out
 
-    def ask(self, assume: list[z3.BoolRef], bad: z3.BoolRef, deadline: float | None
-            ) -> z3.CheckSatResult:
+    def ask(self, assume: list[z3.BoolRef], bad: z3.BoolRef, deadline: float | None,
+            start_deadline: float) -> z3.CheckSatResult:
+        """One query, limited by the budget's deadline and the start state's own."""
         self.queries += 1
         q = z3.Bool(f"swarm_q{self.queries}")
         self.solver.add(z3.Implies(q, bad))
-        if deadline is not None:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise _OutOfTime()
-            self.solver.set("timeout", max(1, int(left * 1000)))
+        until = start_deadline if deadline is None else min(deadline, start_deadline)
+        left = until - time.monotonic()
+        if left <= 0:
+            raise _OutOfTime() if until != start_deadline else _StartTimedOut()
+        self.solver.set("timeout", max(1, int(left * 1000)))
         res = self.solver.check(*assume, q)
         if res == z3.unknown:
             reason = self.solver.reason_unknown()
-            if reason in INTERRUPT_REASONS and (deadline is None or time.monotonic() < deadline - 0.05):
+            now = time.monotonic()
+            if reason in INTERRUPT_REASONS and now < until - 0.05:
                 raise Interrupted(f"z3: {reason}")
-            raise _OutOfTime()
+            if deadline is not None and now >= deadline - 0.05:
+                raise _OutOfTime()
+            raise _StartTimedOut()
         return res
 
-    def search(self, start: Start, open_: list[str], deadline: float | None
-               ) -> tuple[dict[str, Counterexample], list[str], int]:
-        """BMC for k steps from the start state: the confirmed counterexamples per property,
-        the rejections, and the last depth fully checked."""
+    def search(self, start: Start, open_: list[str], deadline: float | None,
+               limit: float = 1e9) -> tuple[dict[str, Counterexample], list[str], int]:
+        """BMC for k steps from the start state (at most `limit` seconds): the confirmed
+        counterexamples per property, the rejections, and the last depth fully checked."""
+        start_deadline = time.monotonic() + limit
+        try:
+            return self._search(start, open_, deadline, start_deadline)
+        except _StartTimedOut:
+            self.timed_out += 1
+            return {}, [], -1
+
+    def _search(self, start: Start, open_: list[str], deadline: float | None,
+                start_deadline: float) -> tuple[dict[str, Counterexample], list[str], int]:
         self.starts += 1
         lit = z3.Bool(f"swarm_start{self.starts}")
         self.solver.add(z3.Implies(lit, state_equals(self.enc.sv(0),
@@ -227,9 +247,9 @@ class StartSearch:
             names = [n for n in open_ if n not in found]
             bads = self.bads(names, d)
             assume = [lit] + self.trans_lits[:d]
-            if bads and self.ask(assume, z3_any([b for *_, b in bads]), deadline) == z3.sat:
+            if bads and self.ask(assume, z3_any([b for *_, b in bads]), deadline, start_deadline) == z3.sat:
                 for name, kind, at, bad in bads:
-                    if name in found or self.ask(assume, bad, deadline) != z3.sat:
+                    if name in found or self.ask(assume, bad, deadline, start_deadline) != z3.sat:
                         continue
                     cex = self.confirm(start, self.solver.model(), name, kind, at)
                     if isinstance(cex, str):
@@ -267,17 +287,24 @@ def _simulate(scn: Scenario, mission: Mission, max_steps: int, deadline: float |
 def swarm(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, k: int = DEFAULT_K,
           budget: float | None = None, progress: Callable[[object], None] | None = None,
           max_missions: int | None = None, starts_per_mission: int = DEFAULT_STARTS,
-          mission_steps: int = DEFAULT_MISSION_STEPS) -> dict[str, Verdict]:
+          mission_steps: int = DEFAULT_MISSION_STEPS,
+          accept: Callable[[Counterexample], bool] | None = None,
+          start_limit: float | None = None) -> dict[str, Verdict]:
     """Search for violations of `properties` by BMC for `k` steps from start states on
     simulated missions, until each is violated, the budget runs out, or `max_missions`
     missions are done.  `progress` gets a Progress while the encoding is built and a
-    SwarmProgress per mission and per start state."""
+    SwarmProgress per mission and per start state.  `accept` (benchmarks: hunting one
+    particular violation) passes over the confirmed counterexamples it returns False for.
+    `start_limit`: seconds one start state may take before the swarm moves on (default
+    DEFAULT_START_LIMIT, or a tenth of the budget if that is less): many small jobs."""
     t0 = time.monotonic()
     deadline = None if budget is None else t0 + budget
     cov = Coverage(k)
     verdicts: dict[str, Verdict] = {}
     open_ = list(properties)
-    state = _SwarmRun(scn, k, cov, verdicts, open_, t0, deadline, progress)
+    state = _SwarmRun(scn, k, cov, verdicts, open_, t0, deadline, progress, accept)
+    state.start_limit = start_limit if start_limit is not None else \
+        DEFAULT_START_LIMIT if budget is None else min(DEFAULT_START_LIMIT, budget / 10)
     try:
         state.search = StartSearch(scn, k, scn.spec.horizon, build_watch(budget, progress))
         state.run(max_missions, starts_per_mission, mission_steps)
@@ -301,7 +328,10 @@ class _SwarmRun:
     t0: float
     deadline: float | None
     progress: Callable[[object], None] | None
+    accept: Callable[[Counterexample], bool] | None = None
     search: StartSearch | None = None
+    passed_over: int = 0
+    start_limit: float = 1e9
     init_checked: int = -1
     saturated: bool = False
     rejected: list[str] = field(default_factory=list)
@@ -330,9 +360,7 @@ class _SwarmRun:
             self.tell(f"mission {mission.describe()}: {len(sim.steps)} steps, {sim.status}")
             rng = random.Random(mission.seed)
             positions = spread(len(sim.steps), per_mission, rng)
-            if self.cov.missions == 1:
-                positions = sorted(set(positions) | {0})
-            for pos in positions:
+            for pos in reversed(positions):      # the deepest first: the mission's end
                 if not self.open_ or self.out_of_time():
                     return
                 if sim.states[pos] in used:
@@ -341,24 +369,32 @@ class _SwarmRun:
                 self.one_start(Start(sim.states[:pos + 1], sim.steps[:pos], mission), pos)
 
     def one_start(self, start: Start, pos: int) -> None:
-        found, rejected, checked = self.search.search(start, self.open_, self.deadline)
+        found, rejected, checked = self.search.search(start, self.open_, self.deadline,
+                                                      self.start_limit)
         if pos == 0:
-            self.init_checked = checked
+            self.init_checked = max(self.init_checked, checked)
         self.cov.starts += 1
         self.cov.deepest_start = max(self.cov.deepest_start, pos)
         self.rejected += rejected
+        if self.accept is not None:
+            kept = {n: c for n, c in found.items() if self.accept(c)}
+            self.passed_over += len(found) - len(kept)
+            found = kept
         for name, cex in found.items():
             self.verdicts[name] = Verdict(name, VIOLATED, len(cex.steps), cex.message, cex,
                                           seconds=time.monotonic() - self.t0)
             self.open_.remove(name)
         what = "; ".join(f"{n} violated at depth {len(c.steps)} (prefix {pos} + BMC "
-                         f"{len(c.steps) - pos})" for n, c in found.items()) or "no violation"
+                         f"{len(c.steps) - pos})" for n, c in found.items()) or (
+            "no violation" if checked >= 0 else f"gave up after {self.start_limit:g} s")
         self.tell(f"start at step {pos} of mission {start.mission.describe()}: {what}")
 
     def exhausted_reason(self, why: str = "") -> str:
         note = f"; {len(self.rejected)} counterexamples rejected ({self.rejected[0]})" \
             if self.rejected else ""
         sat = f"; the last {SATURATED} missions found no new state" if self.saturated else ""
+        if self.search is not None and self.search.timed_out:
+            sat += f"; {self.search.timed_out} start states gave up after {self.start_limit:g} s"
         return (f"{why}swarm: no violation found in {self.cov.starts} start states × {self.k} "
                 f"steps (not exhaustive; {self.cov.describe()}{sat}){note}")
 

@@ -48,7 +48,7 @@ def test_swarm_never_claims_no_counterexample():
     for name, v in verdicts.items():
         assert v.status == UNKNOWN, (name, v.describe())
         assert "not exhaustive" in v.reason and "start states" in v.reason, v.reason
-        assert v.depth == K, (name, v.depth)       # the initial state is always a start
+        assert v.depth in (-1, K), (name, v.depth)   # K only when the initial state was a start
 
 
 def test_spread_covers_the_mission_and_its_end():
