@@ -1,7 +1,8 @@
 """z3, Yices 2 and Bitwuzla side by side on a fixed set of BMC queries: median wall time of
 `--repeats` runs per (query, solver) and each solver's ratio to z3, in one run.
 
-    python benchmarks/solver_portfolio.py [--repeats 3] [--depths 4,5,6] [--solvers z3,yices,bitwuzla]
+    python benchmarks/solver_portfolio.py [--repeats 3] [--depths 4,5,6]
+        [--solvers z3,yices,bitwuzla]
 
 The queries (proofs/portfolio.bmc_query, what BMC asks at depth k):
   - Xenonite 2 × 2 at depths 4..6, all six properties at once: unsat;

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import z3
+
 from promisecheck.model.errors import PromisecheckError
 
 PORTFOLIO = ("z3", "yices", "bitwuzla")

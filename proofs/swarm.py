@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterator
 
 import z3
+
 from promisecheck.encodings.formula_z3 import z3_any
 from promisecheck.encodings.layout import (
     decode_state,
@@ -57,7 +58,7 @@ from promisecheck.properties.claims import CLAIMS, PROPERTIES
 
 DEFAULT_K = 4
 """BMC steps from each start state (`check --engine swarm --depth`)."""
-DEFAULT_STARTS = 8
+DEFAULT_STARTS = 4
 """Start states taken from each mission, spread over it."""
 DEFAULT_START_LIMIT = 30.0
 """Seconds one start state's BMC may take before the swarm gives it up and moves on."""
@@ -85,14 +86,19 @@ class Mission:
         return f"seed {self.seed} {self.scheduler} failures {self.failures}"
 
 
-def missions(count: int | None = None) -> Iterator[Mission]:
+def missions(count: int | None = None, stalls: bool = False) -> Iterator[Mission]:
     """Seeds 0, 1, …, each with the next scheduler and failure rate in turn, so that any
     prefix of the swarm mixes them (SPIN's swarm varies its seeds and search orders the same
-    way: independent members, different choices)."""
+    way: independent members, different choices).  When a robot may stall (`stalls`), the
+    heavy failure rate comes first."""
+    rates = [r[0] for r in FAILURE_RATES]
+    if stalls:
+        rates.remove("heavy")
+        rates.insert(0, "heavy")
     i = 0
     while count is None or i < count:
         yield Mission(i, SCHEDULERS[i % len(SCHEDULERS)],
-                      FAILURE_RATES[(i // len(SCHEDULERS)) % len(FAILURE_RATES)][0])
+                      rates[(i // len(SCHEDULERS)) % len(rates)])
         i += 1
 
 
@@ -247,7 +253,8 @@ class StartSearch:
             names = [n for n in open_ if n not in found]
             bads = self.bads(names, d)
             assume = [lit] + self.trans_lits[:d]
-            if bads and self.ask(assume, z3_any([b for *_, b in bads]), deadline, start_deadline) == z3.sat:
+            anyone = z3_any([b for *_, b in bads]) if bads else None
+            if anyone is not None and self.ask(assume, anyone, deadline, start_deadline) == z3.sat:
                 for name, kind, at, bad in bads:
                     if name in found or self.ask(assume, bad, deadline, start_deadline) != z3.sat:
                         continue
@@ -348,7 +355,8 @@ class _SwarmRun:
         seen: set[State] = set()
         used: set[State] = set()
         stale = 0
-        for mission in missions(max_missions):
+        stalls = any(a.may_stall for a in self.scn.spec.agents)
+        for mission in missions(max_missions, stalls):
             if not self.open_ or self.out_of_time() or stale >= SATURATED:
                 self.saturated = stale >= SATURATED
                 return

@@ -15,8 +15,9 @@ from promisecheck.proofs.portfolio import (
     solve,
 )
 from promisecheck.proofs.system import ScenarioSystem
-from promisecheck.proofs.verdict import Counterexample, VIOLATED
+from promisecheck.proofs.verdict import VIOLATED, Counterexample
 from promisecheck.scenarios.catalogue import entry
+
 
 @pytest.fixture(scope="module")
 def late():
