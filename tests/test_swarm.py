@@ -83,3 +83,20 @@ def test_cli_swarm_options_are_refused_elsewhere_and_bad_robots_named(capsys):
     assert "--missions applies to --engine swarm only" in capsys.readouterr().err
     assert main(["check", "promise-late", "--engine", "swarm", "--may-stall", "HAL"]) == 3
     assert "--may-stall HAL: expected a robot's name" in capsys.readouterr().err
+
+
+def test_missions_vary_seed_scheduler_and_failures_heavy_first_when_robots_may_stall():
+    from promisecheck.proofs.swarm import missions
+    plain = list(missions(6))
+    assert [m.seed for m in plain] == list(range(6)), plain
+    assert {m.scheduler for m in plain} == {"effects-first", "random"}, plain
+    assert {m.failures for m in plain} == {"default", "heavy", "none"}, plain
+    assert [m.failures for m in missions(2, stalls=True)] == ["heavy", "heavy"]
+
+
+def test_start_states_that_run_out_of_time_are_reported_not_passed():
+    scn = entry("promise-late").scenario()
+    v = swarm(scn, ("promises_kept",), k=K, max_missions=1, start_limit=1e-6)["promises_kept"]
+    assert v.status == UNKNOWN, v.describe()
+    assert "gave up after" in v.reason and "not exhaustive" in v.reason, v.reason
+    assert v.depth == -1, v.depth
