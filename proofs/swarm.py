@@ -69,7 +69,7 @@ FAILURE_RATES: tuple[tuple[str, float, float], ...] = (
     ("default", 0.02, 0.33), ("heavy", 0.25, 1.0), ("none", 0.0, 0.0))
 """(name, weight of stall_agent, weight of fail_action) against 1.0 for every other step:
 the simulator's own rates, no failures, and many (a robot that may stall soon does)."""
-SCHEDULERS = ("effects-first", "random")
+SCHEDULERS = ("random", "effects-first")
 SATURATED = 20
 """The swarm stops when this many missions in a row reach no state it has not seen (without
 a budget or --missions it would otherwise never end on a small scenario)."""
@@ -86,19 +86,15 @@ class Mission:
         return f"seed {self.seed} {self.scheduler} failures {self.failures}"
 
 
-def missions(count: int | None = None, stalls: bool = False) -> Iterator[Mission]:
+def missions(count: int | None = None) -> Iterator[Mission]:
     """Seeds 0, 1, …, each with the next scheduler and failure rate in turn, so that any
     prefix of the swarm mixes them (SPIN's swarm varies its seeds and search orders the same
-    way: independent members, different choices).  When a robot may stall (`stalls`), the
-    heavy failure rate comes first."""
-    rates = [r[0] for r in FAILURE_RATES]
-    if stalls:
-        rates.remove("heavy")
-        rates.insert(0, "heavy")
+    way: independent members, different choices).  The first is the simulator's own default
+    (random scheduler, default failure rates)."""
     i = 0
     while count is None or i < count:
         yield Mission(i, SCHEDULERS[i % len(SCHEDULERS)],
-                      rates[(i // len(SCHEDULERS)) % len(rates)])
+                      FAILURE_RATES[(i // len(SCHEDULERS)) % len(FAILURE_RATES)][0])
         i += 1
 
 
@@ -355,8 +351,7 @@ class _SwarmRun:
         seen: set[State] = set()
         used: set[State] = set()
         stale = 0
-        stalls = any(a.may_stall for a in self.scn.spec.agents)
-        for mission in missions(max_missions, stalls):
+        for mission in missions(max_missions):
             if not self.open_ or self.out_of_time() or stale >= SATURATED:
                 self.saturated = stale >= SATURATED
                 return

@@ -85,13 +85,13 @@ def test_cli_swarm_options_are_refused_elsewhere_and_bad_robots_named(capsys):
     assert "--may-stall HAL: expected a robot's name" in capsys.readouterr().err
 
 
-def test_missions_vary_seed_scheduler_and_failures_heavy_first_when_robots_may_stall():
+def test_missions_vary_seed_scheduler_and_failures():
     from promisecheck.proofs.swarm import missions
     plain = list(missions(6))
     assert [m.seed for m in plain] == list(range(6)), plain
     assert {m.scheduler for m in plain} == {"effects-first", "random"}, plain
     assert {m.failures for m in plain} == {"default", "heavy", "none"}, plain
-    assert [m.failures for m in missions(2, stalls=True)] == ["heavy", "heavy"]
+    assert (plain[0].scheduler, plain[0].failures) == ("random", "default"), plain[0]
 
 
 def test_start_states_that_run_out_of_time_are_reported_not_passed():
