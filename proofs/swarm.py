@@ -192,6 +192,21 @@ class StartSearch:
         self.queries = 0
         self.timed_out = 0
 
+    def warm_up(self, deadline: float | None) -> None:
+        """Bit-blast the k transitions once (the first query's cost, seconds on Xenonite),
+        so that no start state's own time limit pays for it."""
+        if deadline is not None:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise _OutOfTime()
+            self.solver.set("timeout", max(1, int(left * 1000)))
+        if self.solver.check(*self.trans_lits) == z3.unknown:
+            reason = self.solver.reason_unknown()
+            early = deadline is None or time.monotonic() < deadline - 0.05
+            if reason in INTERRUPT_REASONS and early:
+                raise Interrupted(f"z3: {reason}")
+            raise _OutOfTime()
+
     def bads(self, names: list[str], d: int) -> list[tuple[str, str, int, z3.BoolRef]]:
         """(property, kind, position, bad term) of every claim that can fire at depth d."""
         out = []
@@ -310,6 +325,8 @@ def swarm(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, k: int = DEFA
         DEFAULT_START_LIMIT if budget is None else min(DEFAULT_START_LIMIT, budget / 10)
     try:
         state.search = StartSearch(scn, k, scn.spec.horizon, build_watch(budget, progress))
+        state.search.warm_up(deadline)
+        state.tell("encoding built and bit-blasted")
         state.run(max_missions, starts_per_mission, mission_steps)
         return state.close(state.exhausted_reason())
     except (KeyboardInterrupt, Interrupted):
