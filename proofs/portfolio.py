@@ -20,6 +20,11 @@ import z3
 from promisecheck.model.errors import PromisecheckError
 
 PORTFOLIO = ("z3", "yices", "bitwuzla")
+DEFAULT = "yices"
+"""The portfolio's default for one-shot queries, by benchmarks/solver_portfolio.py (medians
+of 3, one run): Yices 2 took 0.12–0.55 × z3's time on every catalogue sat query of a second
+or more and 0.30 × on Xenonite 2 × 2 depth 4 (all properties, unsat); it loses only on
+sub-second queries, where starting its process dominates.  Bitwuzla was 0.53–1.3 × z3."""
 
 
 class SolverUnavailable(PromisecheckError):
@@ -168,7 +173,8 @@ def solve_z3(assertions: Sequence[z3.BoolRef], wanted: Sequence[z3.ExprRef],
 
 def solve(solver: str, assertions: Sequence[z3.BoolRef], wanted: Sequence[z3.ExprRef],
           timeout: float = 600.0, text: str | None = None) -> Answer:
-    """One query by one solver of the portfolio; `text` is the SMT-LIB2 form if already made."""
+    """One query by one solver of the portfolio (`DEFAULT` when in doubt); `text` is the
+    SMT-LIB2 form if already made."""
     if solver == "z3":
         return solve_z3(assertions, wanted, timeout)
     text = text if text is not None else smt2_text(assertions, wanted)
@@ -194,7 +200,8 @@ class ValueModel:
         return z3.simplify(z3.substitute(expr, *self.pairs))
 
 
-__all__ = ["PORTFOLIO", "Answer", "ValueModel", "SolverUnavailable", "smt2_text", "solve",
+__all__ = ["PORTFOLIO", "DEFAULT", "Answer", "ValueModel", "SolverUnavailable", "smt2_text",
+           "solve",
            "sexprs", "parse_values", "literal_value"]
 
 
