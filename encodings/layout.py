@@ -99,7 +99,7 @@ def widths_for(scn: Scenario, max_now: int) -> Widths:
     variants = max([len(s.plans) for s in scn.slots] + [1])
     return Widths(max_now, bits_for(largest + 1), bits_for(max(len(scn.slots) - 1, 0)),
                   bits_for(len(scn.agents)), bits_for(max(plans)), bits_for(variants),
-                  bits_for(max(sum(not is_promise_token(r) for r in scn.resources) - 1, 0)))
+                  bits_for(max(len(scn.resources) - 1, 0)))
 
 
 DEFAULT_MAX_NOW = (1 << 15) - 1
@@ -242,6 +242,8 @@ class StateVars:
         self.from_fat = [[bv(f"from_fat{a}_{c}", w.time) for c in agents] for a in agents]
         self.req = [{r: b(f"req{a}_{r}") for r in scn.resources} for a in agents]
         self.acq = [{r: b(f"acq{a}_{r}") for r in scn.resources} for a in agents]
+        self.pend = [{r: b(f"pend{a}_{r}") for r in scn.resources} for a in agents]
+        self.lrej = [b(f"lrej{a}") for a in agents]
         self.delayed = [{r: b(f"delayed{a}_{r}") for r in self.lay.base_resources} for a in agents]
         self.variant = [bv(f"variant{a}", w.variant) for a in agents]
         self.pos = [bv(f"pos{a}", w.pos) for a in agents]
@@ -399,6 +401,7 @@ def _encode_goal(lay: Layout, out: Assignment, a: int, g: Goal | None) -> None:
     out[v.running[a]] = False if none else g.running
     out[v.ends_at[a]] = 0 if none else _time(lay, g.ends_at)
     out[v.waiting[a]] = 0 if none else _time(lay, g.waiting_since)
+    out[v.lrej[a]] = False if none else g.lock_rejected
     refs = {} if none else {ref.agent: ref for ref in g.from_goals}
     for c in range(len(scn.agents)):
         ref = refs.get(c)
@@ -408,6 +411,7 @@ def _encode_goal(lay: Layout, out: Assignment, a: int, g: Goal | None) -> None:
     for r in scn.resources:
         out[v.req[a][r]] = not none and r in g.required
         out[v.acq[a][r]] = not none and r in g.acquired
+        out[v.pend[a][r]] = not none and r in g.pending
     for r in lay.base_resources:
         out[v.delayed[a][r]] = not none and r in g.delayed
 
@@ -454,7 +458,8 @@ def _decode_goal(lay: Layout, x: Assignment, a: int) -> Goal | None:
                 frozenset(r for r in lay.base_resources if x[v.delayed[a][r]]),
                 -1 if variant == lay.w.no_plan else variant, int(x[v.pos[a]]),
                 bool(x[v.running[a]]), _untime(lay, int(x[v.ends_at[a]])),
-                _untime(lay, int(x[v.waiting[a]])))
+                _untime(lay, int(x[v.waiting[a]])), (),
+                frozenset(r for r in scn.resources if x[v.pend[a][r]]), bool(x[v.lrej[a]]))
 
 
 def model_values(sv: StateVars, model: z3.ModelRef) -> dict[str, object]:

@@ -186,6 +186,13 @@ class Encoding:
             return v.gfat[b]
         return z3.If(v.gdat[b] == self.none_time(), v.gfat[b], v.gdat[b])
 
+    def stands(self, v: StateVars, b: int, valid: z3.BitVecRef) -> z3.BoolRef:
+        """executive.promise_stands: now ≤ valid-at, or (by-promiser expiry) b is stalled."""
+        alive = z3.UGE(valid, v.now)
+        if self.scn.options.promise_expiry != "by-promiser":
+            return alive
+        return z3.Or(alive, v.phase[b] == int(Phase.STALLED))
+
     def survives_goal(self, dni: bool) -> bool:
         """A do-not-invalidate promise outlives its goal (cx only; the paper has none)."""
         return dni and self.scn.options.semantics == "cx"
@@ -213,7 +220,7 @@ class Encoding:
             valid = self.anchor(v, b) + _select([(c, self.time(t.offset)) for c, t in tmpl],
                                                 self.time(0))
             dni = _or(z3.And(c, z3.BoolVal(t.dni)) for c, t in tmpl)
-            out.append(ZActivePromise(("cur", b, atom, neg, j), z3.And(base, here, z3.UGE(valid, v.now)),
+            out.append(ZActivePromise(("cur", b, atom, neg, j), z3.And(base, here, self.stands(v, b, valid)),
                                       neg, valid, atom, dni, (min(members)[0], j)))
         v.cache[key] = out
         return out
@@ -223,7 +230,7 @@ class Encoding:
         out = []
         for (s, k), (p, valid, _) in v.orphan[b].items():
             t = self.scn.slots[s].promises[k]
-            out.append(ZActivePromise(("orph", b, s, k), z3.And(p, z3.UGE(valid, v.now)), t.negated,
+            out.append(ZActivePromise(("orph", b, s, k), z3.And(p, self.stands(v, b, valid)), t.negated,
                                       valid, t.atom, z3.BoolVal(t.dni), (s, k)))
         return out
 
@@ -351,16 +358,30 @@ class Encoding:
     def guard_retry_next_child(self, v: StateVars, a: int, s: int) -> z3.BoolRef:
         return z3.And(self.live(v, a), v.phase[a] == int(Phase.RETRYING), v.cand[a][s])
 
+    def untried(self, v: StateVars, a: int) -> z3.BoolRef:
+        """executive._untried: COMMITTED, nothing acquired, asked for or rejected."""
+        rs = self.scn.resources
+        return z3.And(self.goal_in(v, a, Mode.COMMITTED), z3.Not(_or(v.acq[a][r] for r in rs)),
+                      z3.Not(_or(v.pend[a][r] for r in rs)), z3.Not(v.lrej[a]))
+
     def guard_request_locks(self, v: StateVars, a: int) -> z3.BoolRef:
         rs = self.scn.resources
-        return z3.And(self.goal_in(v, a, Mode.COMMITTED),
-                      z3.Not(_or(v.acq[a][r] for r in rs)), _or(v.req[a][r] for r in rs),
+        return z3.And(self.untried(v, a), _or(v.req[a][r] for r in rs),
                       _and(z3.Implies(v.req[a][r], v.owner[r] == self.n) for r in rs))
 
     def guard_reject_goal(self, v: StateVars, a: int) -> z3.BoolRef:
         rs = self.scn.resources
-        return z3.And(self.goal_in(v, a, Mode.COMMITTED), z3.Not(_or(v.acq[a][r] for r in rs)),
-                      _or(z3.And(v.req[a][r], v.owner[r] != self.n) for r in rs))
+        return z3.And(self.untried(v, a), _or(z3.And(v.req[a][r], v.owner[r] != self.n) for r in rs))
+
+    def guard_grant_lock(self, v: StateVars, a: int, r: str) -> z3.BoolRef:
+        return z3.And(self.goal_in(v, a, Mode.COMMITTED), v.pend[a][r], v.owner[r] == self.n)
+
+    def guard_reject_lock(self, v: StateVars, a: int, r: str) -> z3.BoolRef:
+        return z3.And(self.goal_in(v, a, Mode.COMMITTED), v.pend[a][r], v.owner[r] != self.n)
+
+    def guard_release_on_reject(self, v: StateVars, a: int) -> z3.BoolRef:
+        return z3.And(self.goal_in(v, a, Mode.COMMITTED), v.lrej[a],
+                      z3.Not(_or(v.pend[a][r] for r in self.scn.resources)))
 
     def guard_dispatch_goal(self, v: StateVars, a: int) -> z3.BoolRef:
         return z3.And(self.goal_in(v, a, Mode.COMMITTED),
@@ -390,6 +411,8 @@ class Encoding:
                       z3.UGT(v.now, v.cycle_start[a] + wait))
 
     def guard_acquire_delayed(self, v: StateVars, a: int, r: str) -> z3.BoolRef:
+        if r not in v.delayed[a]:   # a PROMISE-r token is never delayed
+            return z3.BoolVal(False)
         free = z3.BoolVal(True) if self.scn.options.bug_take_delayed_resource else v.owner[r] == self.n
         return z3.And(self.goal_in(v, a, Mode.DISPATCHED), v.delayed[a][r], z3.Not(v.acq[a][r]), free)
 
@@ -423,7 +446,7 @@ class Encoding:
         """(guard argument, selector value) pairs of a finite argument."""
         if kind.arg == "goal":
             return [(s, s) for s in self.scn.agent_slots[a]]
-        return [(r, i) for i, r in enumerate(self.lay.base_resources)]
+        return [(r, i) for i, r in enumerate(self.scn.resources)]
 
     def guard_for(self, v: StateVars, kind: StepKind, a: int | None, sel: Selector) -> z3.BoolRef:
         """The row's guard at the selector's argument."""
@@ -503,9 +526,10 @@ class Encoding:
             u[v.from_cur[a][c]] = False
             u[v.from_slot[a][c]] = u[v.from_fat[a][c]] = 0
         for r in self.scn.resources:
-            u[v.req[a][r]] = u[v.acq[a][r]] = False
+            u[v.req[a][r]] = u[v.acq[a][r]] = u[v.pend[a][r]] = False
         for r in self.lay.base_resources:
             u[v.delayed[a][r]] = False
+        u[v.lrej[a]] = False
         return u
 
     def commit_values(self, v: StateVars, a: int, s: int, fat: z3.BitVecRef) -> Writes:
@@ -534,7 +558,8 @@ class Encoding:
             u[v.delayed[a][r]] = delayed[r]
         for r in scn.resources:
             u[v.req[a][r]] = self._required(r, slot.resources, delayed)
-            u[v.acq[a][r]] = False
+            u[v.acq[a][r]] = u[v.pend[a][r]] = False
+        u[v.lrej[a]] = False
         self._commit_plan(v, a, slot, u)
         return u
 
@@ -615,10 +640,43 @@ class Encoding:
         return u
 
     def effect_request_locks(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        """Per-mutex: every required mutex asked for; atomic: every one acquired."""
         u = Writes(v)
         for r in self.scn.resources:
+            if self.scn.options.locks == "per-mutex":
+                u[v.pend[a][r]] = v.req[a][r]
+                continue
             u[v.owner[r]] = z3.If(v.req[a][r], self.small(a, v.owner[r]), v.owner[r])
             u[v.acq[a][r]] = v.req[a][r]
+        return u
+
+    def effect_grant_lock(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        """executive.effect_grant_lock: the selected mutex is locked for a and acquired."""
+        u = Writes(v)
+        for i, r in enumerate(self.scn.resources):
+            this = sel.res == i
+            u[v.owner[r]] = z3.If(this, self.small(a, v.owner[r]), v.owner[r])
+            u[v.acq[a][r]] = z3.Or(this, v.acq[a][r])
+            u[v.pend[a][r]] = z3.And(z3.Not(this), v.pend[a][r])
+        return u
+
+    def effect_reject_lock(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        """executive.effect_reject_lock: the request is answered; the goal remembers it lost."""
+        u = Writes(v)
+        for i, r in enumerate(self.scn.resources):
+            u[v.pend[a][r]] = z3.And(sel.res != i, v.pend[a][r])
+        u[v.lrej[a]] = True
+        return u
+
+    def effect_release_on_reject(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        """executive.effect_release_on_reject: release what was acquired; FINISHED REJECTED."""
+        me, none = self.small(a, self.w.agent), self.small(self.n, self.w.agent)
+        u = Writes(v)
+        for r in self.scn.resources:
+            u[v.owner[r]] = z3.If(z3.And(v.acq[a][r], v.owner[r] == me), none, v.owner[r])
+            u[v.acq[a][r]] = False
+        u[v.lrej[a]] = False
+        u[v.gmode[a]], u[v.gout[a]] = int(Mode.FINISHED), int(Outcome.REJECTED)
         return u
 
     def effect_reject_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:
@@ -725,7 +783,9 @@ class Encoding:
     def effect_acquire_delayed(self, v: StateVars, a: int, sel: Selector) -> Writes:
         me, none = self.small(a, self.w.agent), self.small(self.n, self.w.agent)
         u = Writes(v)
-        for i, r in enumerate(self.lay.base_resources):
+        for i, r in enumerate(self.scn.resources):
+            if is_promise_token(r):
+                continue
             tok = promise_token(r)
             this = sel.res == i
             u[v.owner[r]] = z3.If(this, me, v.owner[r])
@@ -752,8 +812,10 @@ class Encoding:
         u = Writes(v)
         u[v.now] = t
         for a in range(self.n):
+            kept = (v.phase[a] == int(Phase.STALLED) if self.scn.options.promise_expiry == "by-promiser"
+                    else z3.BoolVal(False))
             for p, valid, fat in v.orphan[a].values():
-                gone = z3.And(p, z3.ULT(valid, t))
+                gone = z3.And(p, z3.ULT(valid, t), z3.Not(kept))
                 u[p] = z3.And(p, z3.Not(gone))
                 u[valid] = z3.If(gone, self.time(0), valid)
                 u[fat] = z3.If(gone, self.time(0), fat)
@@ -847,7 +909,7 @@ class Encoding:
         if kind.arg == "to":
             return Step(kind.name, a, (("to", ev(self.sv(i + 1).now)),))
         x = ev(getattr(sel, ARG_FIELD[kind.arg]))
-        value = self.lay.base_resources[x] if kind.arg == "resource" else x
+        value = self.scn.resources[x] if kind.arg == "resource" else x
         return Step(kind.name, a, ((kind.arg, value),))
 
     def step_equals(self, i: int, step: Step) -> z3.BoolRef:
@@ -857,7 +919,7 @@ class Encoding:
         conj = [self.picked(sel, kind, step.agent)]
         if kind.arg in ARG_FIELD:
             x = step.arg(kind.arg)
-            value = self.lay.base_resources.index(str(x)) if kind.arg == "resource" else int(x)
+            value = self.scn.resources.index(str(x)) if kind.arg == "resource" else int(x)
             conj.append(getattr(sel, ARG_FIELD[kind.arg]) == value)
         return z3.And(conj)
 

@@ -54,8 +54,17 @@ def goal_ref(a: int, g: Goal) -> GoalRef:
     return GoalRef(a, g.slot, g.formulated_at)
 
 
+def promise_stands(scn: Scenario, s: State, a: int, valid_at: int) -> bool:
+    """A promise of agent `a` still exists: now ≤ valid-at, or (by-promiser expiry, the CX) its
+    promiser is stalled, so nobody removes it and every other agent keeps seeing it."""
+    if valid_at >= s.now:
+        return True
+    return scn.options.promise_expiry == "by-promiser" and s.agents[a].phase == Phase.STALLED
+
+
 def goal_promises(scn: Scenario, s: State, a: int, g: Goal) -> list[Promise]:
-    """The active promises of agent `a`'s goal: one per template, gone once now > valid-at."""
+    """The active promises of agent `a`'s goal: one per template, gone once now > valid-at
+    (unless `promise_stands` keeps a stalled promiser's)."""
     if not (scn.options.use_promises and is_promising(scn, g)):
         return []
     anchor = g.formulated_at if scn.options.semantics == "cx" else g.dispatched_at
@@ -64,7 +73,7 @@ def goal_promises(scn: Scenario, s: State, a: int, g: Goal) -> list[Promise]:
     out = []
     for k, t in enumerate(scn.slots[g.slot].promises):
         valid = anchor + t.offset
-        if valid >= s.now:
+        if promise_stands(scn, s, a, valid):
             out.append(Promise(goal_ref(a, g), k, t.atom, t.negated, valid, t.dni))
     return out
 
@@ -76,7 +85,7 @@ def promises(scn: Scenario, s: State) -> list[Promise]:
     for a, ag in enumerate(s.agents):
         if ag.goal is not None:
             out.extend(goal_promises(scn, s, a, ag.goal))
-        out.extend(sorted((p for p in ag.orphans if p.valid_at >= s.now),
+        out.extend(sorted((p for p in ag.orphans if promise_stands(scn, s, a, p.valid_at)),
                           key=lambda p: (p.goal.slot, p.template)))
     return out
 
@@ -232,16 +241,44 @@ def can_formulate_goals(scn: Scenario, s: State, a: int, slot: int) -> bool:
             and slot in scn.agent_slots[a] and passes_formulation(scn, s, a, scn.slots[slot]))
 
 
-def can_request_locks(scn: Scenario, s: State, a: int) -> bool:
+def _untried(s: State, a: int) -> Goal | None:
+    """The COMMITTED goal, before any lock request: nothing acquired, asked for or rejected."""
     g = _goal(s, a, Mode.COMMITTED)
-    return (g is not None and not g.acquired and bool(g.required)
+    return g if g is not None and not (g.acquired or g.pending or g.lock_rejected) else None
+
+
+def can_request_locks(scn: Scenario, s: State, a: int) -> bool:
+    """Some mutex is required and every required one is free (cx.md §3.2)."""
+    g = _untried(s, a)
+    return (g is not None and bool(g.required)
             and all(s.lock_owner(r) is None for r in g.required))
 
 
 def can_reject_goal(scn: Scenario, s: State, a: int) -> bool:
+    """Rejected without trying: a required mutex is already held (D1)."""
+    g = _untried(s, a)
+    return g is not None and any(s.lock_owner(r) is not None for r in g.required)
+
+
+def _asked(s: State, a: int, r: str) -> bool:
     g = _goal(s, a, Mode.COMMITTED)
-    return (g is not None and not g.acquired
-            and any(s.lock_owner(r) is not None for r in g.required))
+    return g is not None and r in g.pending
+
+
+def can_grant_lock(scn: Scenario, s: State, a: int, r: str) -> bool:
+    """The pending request for `r` is answered first: r is free, so it is granted."""
+    return _asked(s, a, r) and s.lock_owner(r) is None
+
+
+def can_reject_lock(scn: Scenario, s: State, a: int, r: str) -> bool:
+    """The pending request for `r` lost the race: r is held (even by this agent), rejected."""
+    return _asked(s, a, r) and s.lock_owner(r) is not None
+
+
+def can_release_on_reject(scn: Scenario, s: State, a: int) -> bool:
+    """Every answer has arrived and one of them was a rejection."""
+    g = _goal(s, a, Mode.COMMITTED)
+    return g is not None and g.lock_rejected and not g.pending
 
 
 def can_dispatch_goal(scn: Scenario, s: State, a: int) -> bool:
@@ -380,7 +417,7 @@ def _choices(scn: Scenario, s: State, a: int | None, kind: StepKind) -> Iterable
         return sorted(scn.agent_slots[a])
     if kind.arg == "resource":
         g = s.agents[a].goal
-        return sorted(g.delayed) if g is not None else ()
+        return sorted(g.delayed | g.pending) if g is not None else ()
     if kind.arg == "duration":
         act = _waiting_action(scn, s, a)
         return range(act.duration[0], act.duration[1] + 1) if act is not None else ()
@@ -473,9 +510,33 @@ def effect_formulate_goals(scn: Scenario, s: State, a: int, slot: int,
 
 
 def effect_request_locks(scn: Scenario, s: State, a: int) -> State:
+    """Per-mutex (the CX): one request per required mutex, all in flight, none answered yet.
+    Atomic (the abstraction): every required mutex acquired at once."""
     g = s.agents[a].goal
+    if scn.options.locks == "per-mutex":
+        return _set_goal(s, a, pending=g.required)
     s = replace(s, locks=s.locks | {(r, a) for r in g.required})
     return _set_goal(s, a, acquired=g.required)
+
+
+def effect_grant_lock(scn: Scenario, s: State, a: int, r: str) -> State:
+    g = s.agents[a].goal
+    s = replace(s, locks=s.locks | {(r, a)})
+    return _set_goal(s, a, pending=g.pending - {r}, acquired=g.acquired | {r})
+
+
+def effect_reject_lock(scn: Scenario, s: State, a: int, r: str) -> State:
+    g = s.agents[a].goal
+    return _set_goal(s, a, pending=g.pending - {r}, lock_rejected=True)
+
+
+def effect_release_on_reject(scn: Scenario, s: State, a: int) -> State:
+    """resource-locks-lock-rejected-release-acquired-resources, then
+    resource-locks-reject-goal-on-rejected-lock: FINISHED REJECTED with nothing held."""
+    g = s.agents[a].goal
+    s = _release(s, a, g.acquired)
+    return _set_goal(s, a, acquired=frozenset(), lock_rejected=False, mode=Mode.FINISHED,
+                     outcome=Outcome.REJECTED)
 
 
 def effect_reject_goal(scn: Scenario, s: State, a: int) -> State:
@@ -592,8 +653,10 @@ def effect_advance_time(scn: Scenario, s: State, to: int) -> State:
     for due, atom, value in sorted(s.timers):
         if due <= to:
             (facts.add if value else facts.discard)(atom)
-    agents = tuple(replace(ag, orphans=frozenset(p for p in ag.orphans if p.valid_at >= to))
-                   for ag in s.agents)
+    later = replace(s, now=to)
+    agents = tuple(replace(ag, orphans=frozenset(p for p in ag.orphans
+                                                 if promise_stands(scn, later, a, p.valid_at)))
+                   for a, ag in enumerate(s.agents))
     return replace(s, now=to, shared_facts=frozenset(facts), agents=agents,
                    timers=frozenset(t for t in s.timers if t[0] > to))
 
@@ -605,7 +668,9 @@ def effect_stall_agent(scn: Scenario, s: State, a: int) -> State:
 GUARDS: dict[str, Callable[..., bool]] = {
     "end_scenario": can_end_scenario, "formulate_goals": can_formulate_goals,
     "retry_next_child": can_retry_next_child, "request_locks": can_request_locks,
-    "reject_goal": can_reject_goal, "dispatch_goal": can_dispatch_goal,
+    "reject_goal": can_reject_goal, "grant_lock": can_grant_lock,
+    "reject_lock": can_reject_lock, "release_on_reject": can_release_on_reject,
+    "dispatch_goal": can_dispatch_goal,
     "finish_action": can_finish_action, "fail_action": can_fail_action,
     "timeout_action": can_timeout_action, "complete_goal": can_complete_goal,
     "retract_goal": can_retract_goal, "reformulate_maintain": can_reformulate_maintain,
@@ -617,7 +682,9 @@ GUARDS: dict[str, Callable[..., bool]] = {
 EFFECTS: dict[str, Callable[..., State]] = {
     "end_scenario": effect_end_scenario, "formulate_goals": effect_formulate_goals,
     "retry_next_child": effect_retry_next_child, "request_locks": effect_request_locks,
-    "reject_goal": effect_reject_goal, "dispatch_goal": effect_dispatch_goal,
+    "reject_goal": effect_reject_goal, "grant_lock": effect_grant_lock,
+    "reject_lock": effect_reject_lock, "release_on_reject": effect_release_on_reject,
+    "dispatch_goal": effect_dispatch_goal,
     "finish_action": effect_finish_action, "fail_action": effect_fail_action,
     "timeout_action": effect_timeout_action, "complete_goal": effect_complete_goal,
     "retract_goal": effect_retract_goal, "reformulate_maintain": effect_reformulate_maintain,

@@ -17,6 +17,8 @@ from promisecheck.model.formula import (
 )
 
 SemanticsName = Literal["cx", "paper"]
+LockProtocol = Literal["per-mutex", "atomic"]
+PromiseExpiry = Literal["by-promiser", "global"]
 When = Literal["start", "all", "end"]
 
 
@@ -116,8 +118,9 @@ class AgentSpec:
 class Options:
     """Configuration switches of the executive.  The defaults are the CX (April 2022).
 
-    The last four are *planted bugs*: deliberately wrong executives used by the catalogue to
-    show that each property check can fail.
+    `locks="atomic"` and `promise_expiry="global"` are the older abstractions
+    (docs/semantics.md).  The last five are *planted bugs*: deliberately wrong executives
+    used by the catalogue to show that each property check can fail.
     """
     semantics: SemanticsName = "cx"
     use_promises: bool = True
@@ -125,6 +128,8 @@ class Options:
     promise_resources: bool = True      # PROMISE-r twins and the delayed handover (Apr-2022)
     pending_timeout: int | None = None  # seconds an action may wait for its precondition
     reformulate_after: int = 1          # MAINTAIN frequency: strictly more than this many s
+    locks: LockProtocol = "per-mutex"   # one request and answer per mutex (CX) | all at once
+    promise_expiry: PromiseExpiry = "by-promiser"  # only the promiser removes its promises (CX)
     bug_promises_at_formulation: bool = False
     bug_keep_locks_on_failure: bool = False
     bug_keep_promises_on_failure: bool = False

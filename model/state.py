@@ -51,6 +51,8 @@ class Goal:
 
     `plan_variant` indexes the slot's plan library; -1 means `plan` came from a planner.
     `waiting_since` is when the next action became next (for the pending timeout).
+    `pending` are the mutexes asked for and not yet answered, `lock_rejected` says an answer
+    was a rejection (per-mutex locks, cx.md §3.2; always empty/false with atomic locks).
     """
     slot: int
     mode: Mode
@@ -69,6 +71,8 @@ class Goal:
     ends_at: int
     waiting_since: int
     plan: tuple = ()
+    pending: frozenset[str] = frozenset()
+    lock_rejected: bool = False
 
 
 @dataclass(frozen=True, order=True)

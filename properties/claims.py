@@ -15,7 +15,7 @@ import z3
 from promisecheck.encodings.formula_z3 import z3_all as _and, z3_any as _or
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model.executive import (
-    goal_promises, goal_ref, is_deadlocked, next_action, promises, view,
+    goal_promises, goal_ref, is_deadlocked, next_action, promise_stands, promises, view,
 )
 from promisecheck.model.formula import holds
 from promisecheck.model.scenario import Scenario
@@ -124,7 +124,7 @@ def timeout_state_concrete(scn: Scenario, s: State) -> str | None:
                     and not holds(act.condition, view(scn, s, a))):
                 return f"{act.action} of {scn.slots[g.slot].name}@{scn.agents[a]} waits past its timeout"
         for p in ag.orphans:
-            if p.valid_at >= s.now and not (p.dni and scn.options.semantics == "cx"):
+            if promise_stands(scn, s, a, p.valid_at) and not (p.dni and scn.options.semantics == "cx"):
                 return (f"dangling promise {p.atom} of {scn.slots[p.goal.slot].name}@{scn.agents[a]} "
                         f"after its goal ended")
     for r, o in sorted(s.locks):

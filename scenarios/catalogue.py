@@ -148,12 +148,16 @@ CATALOGUE: tuple[Entry, ...] = (
           Mini(start_may_fail=True, options=Options(pending_timeout=30, bug_keep_promises_on_failure=True)),
           _holds(timeout_soundness="violated"), depth=20,
           planted="timeout_soundness"),
-    Entry("bug-reject-to-formulated", "planted: a rejected goal jumps back to FORMULATED",
+    Entry("bug-reject-to-formulated", "planted: a rejected goal jumps back to FORMULATED. With "
+          "per-mutex locks (the default) both StartMachines can each win one of PROMISE-M1 and M1: "
+          "a wait-for cycle until both are rejected (promise_graph_acyclic; atomic locks: holds)",
           Mini(starters=("WALL-E", "R2D2"), cleaners=("WALL-E", "R2D2"), clean_lookahead=0,
                options=_bug(bug_reject_to_formulated=True)),
-          _holds(lifecycle_legal="violated"), depth=12, planted="lifecycle_legal"),
+          _holds(lifecycle_legal="violated", promise_graph_acyclic="violated"), depth=12,
+          planted="lifecycle_legal"),
     Entry("promise-late", "StartMachine promises READY 2 s after formulation, but start-machine "
-          "takes 4 s", Mini(ready_offset=2), _holds(promises_kept="violated"), depth=12,
+          "takes 4 s (depth 14: per-mutex locks take two answer steps more than atomic ones)",
+          Mini(ready_offset=2), _holds(promises_kept="violated"), depth=14,
           planted="promises_kept"),
 )
 

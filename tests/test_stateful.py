@@ -214,6 +214,21 @@ class ExecutiveMachine(RuleBasedStateMachine):
     def reject_goal(self, data: st.DataObject) -> None:
         self.take("reject_goal", data)
 
+    @precondition(lambda self: self.steps_of("grant_lock"))
+    @rule(data=st.data())
+    def grant_lock(self, data: st.DataObject) -> None:
+        self.take("grant_lock", data)
+
+    @precondition(lambda self: self.steps_of("reject_lock"))
+    @rule(data=st.data())
+    def reject_lock(self, data: st.DataObject) -> None:
+        self.take("reject_lock", data)
+
+    @precondition(lambda self: self.steps_of("release_on_reject"))
+    @rule(data=st.data())
+    def release_on_reject(self, data: st.DataObject) -> None:
+        self.take("release_on_reject", data)
+
     @precondition(lambda self: self.steps_of("dispatch_goal"))
     @rule(data=st.data())
     def dispatch_goal(self, data: st.DataObject) -> None:
@@ -471,3 +486,9 @@ def test_machine_finds_planted_bug(name: str) -> None:
 @pytest.mark.parametrize("name", [e.name for e in CATALOGUE if e.planted])
 def test_machine_finds_every_planted_bug(name: str) -> None:
     _machine_fails_on(name, 2000)
+
+
+def test_the_machine_has_one_rule_per_row_of_the_step_table() -> None:
+    """Each row of model/steps.py is a rule of its own name (a new row without one fails)."""
+    rules = {name for name in STEP_NAMES if callable(getattr(ExecutiveMachine, name, None))}
+    assert rules == set(STEP_NAMES), sorted(set(STEP_NAMES) - rules)
