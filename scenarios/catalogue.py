@@ -116,23 +116,31 @@ CATALOGUE: tuple[Entry, ...] = (
     Entry("scenario1", "one robot, no promises: StartMachine, then CleanMachine",
           Mini(robots=("WALL-E",), starters=("WALL-E",), cleaners=("WALL-E",), clean_lookahead=0),
           _holds()),
-    Entry("scenario2", "two robots, no promises: both formulate StartMachine on M1, one is rejected",
-          Mini(starters=("WALL-E", "R2D2"), cleaners=("WALL-E", "R2D2"), clean_lookahead=0), _holds(),
-          depth=30, slow=True),
+    Entry("scenario2", "two robots, no promises: both formulate StartMachine on M1, one is rejected. "
+          "Per-mutex locks: both StartMachines can each win one of PROMISE-M1 and M1, a wait-for "
+          "cycle until both are rejected (promise_graph_acyclic violated; atomic locks: holds)",
+          Mini(starters=("WALL-E", "R2D2"), cleaners=("WALL-E", "R2D2"), clean_lookahead=0),
+          _holds(promise_graph_acyclic="violated"), depth=30, slow=True),
     Entry("scenario3", "two robots, promises: R2D2 formulates CleanMachine from WALL-E's READY "
           "promise; its collect waits in a pending action", Mini(), _holds()),
     Entry("scenario4", "two robots, promises, failed handover: CleanMachine needs M1; WALL-E stalls "
-          "holding M1; R2D2's pending collect times out after 30 s and its goal fails",
+          "holding M1; R2D2's pending collect times out after 30 s and its goal fails. "
+          "Per-mutex locks: both StartMachines can each win one of PROMISE-M1 and M1, a wait-for "
+          "cycle until both are rejected (promise_graph_acyclic violated; atomic locks: holds)",
           Mini(starters=("WALL-E", "R2D2"), clean_needs_machine=True, may_stall=("WALL-E",),
-               options=Options(pending_timeout=30)), _holds(), depth=25, slow=True),
+               options=Options(pending_timeout=30)), _holds(promise_graph_acyclic="violated"),
+          depth=25, slow=True),
     Entry("bug-promises-at-formulation", "planted: promises issued at formulation instead of dispatch",
           Mini(clean_needs_machine=True, options=_bug(bug_promises_at_formulation=True)),
           _holds(promise_graph_acyclic="violated"), depth=12, planted="promise_graph_acyclic"),
     Entry("bug-no-timeout-promiser-fails", "planted: no pending timeout while the promising goal "
           "fails (WALL-E stalls, as Xenonite ships without timeouts): the dependent waits forever, "
-          "and breaks its own promise (M1 IDLE at 40) too",
+          "and breaks its own promise (M1 IDLE at 40) too. "
+          "Per-mutex locks: both StartMachines can each win one of PROMISE-M1 and M1, a wait-for "
+          "cycle until both are rejected (promise_graph_acyclic violated; atomic locks: holds)",
           Mini(starters=("WALL-E", "R2D2"), clean_needs_machine=True, may_stall=("WALL-E",)),
-          _holds(deadlock_freedom="violated", promises_kept="violated"), depth=25,
+          _holds(deadlock_freedom="violated", promises_kept="violated",
+                 promise_graph_acyclic="violated"), depth=25,
           planted="deadlock_freedom", slow=True),
     Entry("bug-timeout-shorter-than-promise", "planted: a pending timeout (2 s) shorter than the "
           "promised wait (READY promised 10 s after formulation)",
@@ -159,6 +167,16 @@ CATALOGUE: tuple[Entry, ...] = (
           "takes 4 s (depth 14: per-mutex locks take two answer steps more than atomic ones)",
           Mini(ready_offset=2), _holds(promises_kept="violated"), depth=14,
           planted="promises_kept"),
+    Entry("mutual-rejection", "two robots may start M1 (no cleaner). Per-mutex locks: each "
+          "StartMachine asks for PROMISE-M1 and M1, WALL-E wins one and R2D2 the other, both "
+          "are rejected, release what they won, and reformulate 2 s later to do the same "
+          "again: tests/test_mutual_rejection.py finds (by BFS) and replays a trace in which "
+          "M1 is still FILLED after three such rounds. It is a livelock forever only if the "
+          "answers keep interleaving that way in every round, which a safety check cannot "
+          "state: that needs the liveness properties (under a fairness assumption on the "
+          "answers) of a later issue. Atomic locks cannot show it: one goal takes both",
+          Mini(starters=("WALL-E", "R2D2"), cleaners=()),
+          _holds(promise_graph_acyclic="violated"), depth=12),
 )
 
 
