@@ -203,6 +203,20 @@ MUTANTS: tuple[Mutant, ...] = (
            f"{FZ}.z3_formulable",
            edited(f"{FZ}.z3_formulable", "z3.ULT(t - start, window)", "z3.ULE(t - start, window)"),
            "formula_agreement", "cx"),
+    Mutant("grant-keeps-request", "grant_lock leaves the granted request pending",
+           f"{EX}.EFFECTS",
+           edited(f"{EX}.effect_grant_lock", "pending=g.pending - {r}, acquired",
+                  "pending=g.pending, acquired"),
+           "one_step_agreement", ("mutual-rejection", SEEDS, 30), item="grant_lock"),
+    Mutant("reject-lock-forgotten", "the encoding's reject_lock does not remember the rejection",
+           f"{ENC}.effect_reject_lock",
+           edited(f"{ENC}.effect_reject_lock", "u[v.lrej[a]] = True", "u[v.lrej[a]] = v.lrej[a]"),
+           "one_step_agreement", ("mutual-rejection", SEEDS, 30)),
+    Mutant("release-on-reject-keeps-locks", "release_on_reject does not release what was won",
+           f"{EX}.EFFECTS",
+           edited(f"{EX}.effect_release_on_reject", "s = _release(s, a, g.acquired)",
+                  "pass  # BUG: no release"),
+           "one_step_agreement", ("mutual-rejection", SEEDS, 30), item="release_on_reject"),
 )
 
 
