@@ -1,0 +1,92 @@
+"""Xenonite promise statistics under both readings of "a promise is kept", per goal class and
+promised literal, over simulated runs (issue 12 item 5).
+
+    python benchmarks/promise_readings.py [--seeds 5] [--robots 3] [--containers 5]
+                                          [--locks per-mutex|atomic] [--json]
+
+kept      the literal is in effect in the promiser's view at its valid-at V (promises_kept:
+          judged when time passes V while the promise exists, or when its goal completes
+          at or before V and withdraws it);
+achieved  the literal was in effect in the promiser's view in some state at a time t with
+          made ≤ t ≤ V, made = the formulation time (cx: promises are made at formulation).
+A promise counts once it became visible (its goal was dispatched).  "judged" counts the
+promises promises_kept judges (the others were withdrawn by a failure or outlived the run).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from collections import defaultdict
+
+from promisecheck.model.executive import promises, view
+from promisecheck.model.simulate import Run, simulate
+from promisecheck.scenarios.xenonite import CONFIGURATIONS, xenonite
+from promisecheck.model.scenario import Options
+
+
+def _in_effect(run: Run, s, p) -> bool:
+    return (p.atom in view(run.scenario, s, p.goal.agent)) != p.negated
+
+
+def readings(run: Run) -> dict[tuple[str, str], list[int]]:
+    """(goal class, literal) → [visible, judged, kept, achieved]."""
+    scn = run.scenario
+    seen: dict[tuple, object] = {}
+    judged: dict[tuple, bool] = {}
+    for s, st, s2 in zip(run.states, run.steps, run.states[1:]):
+        for p in promises(scn, s):
+            key = (p.goal, p.template)
+            seen.setdefault(key, p)
+            if key in judged:
+                continue
+            passes = st.name == "advance_time" and s.now <= p.valid_at < s2.now
+            done = (st.name == "complete_goal" and st.agent == p.goal.agent
+                    and key not in {(q.goal, q.template) for q in promises(scn, s2)})
+            if passes or done:
+                judged[key] = _in_effect(run, s, p)
+    out: dict[tuple[str, str], list[int]] = defaultdict(lambda: [0, 0, 0, 0])
+    for key, p in seen.items():
+        made = p.goal.formulated_at
+        achieved = any(made <= s.now <= p.valid_at and _in_effect(run, s, p) for s in run.states)
+        cls = scn.slots[p.goal.slot].name.split("(")[0]
+        lit = f"{'not ' if p.negated else ''}({p.atom[0]} {' '.join(p.atom[1])})"
+        row = out[(cls, lit)]
+        row[0] += 1
+        row[1] += key in judged
+        row[2] += judged.get(key, False)
+        row[3] += achieved
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--robots", type=int, default=3)
+    ap.add_argument("--containers", type=int, default=5)
+    ap.add_argument("--locks", default="per-mutex", choices=["per-mutex", "atomic"])
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    table = {}
+    for cfg in CONFIGURATIONS:
+        base = xenonite(cfg, args.robots, args.containers)
+        opts = dataclasses.replace(base.spec.options, locks=args.locks)
+        scn = xenonite(cfg, args.robots, args.containers, options=opts)
+        total: dict[tuple[str, str], list[int]] = defaultdict(lambda: [0, 0, 0, 0])
+        for seed in range(args.seeds):
+            for k, row in readings(simulate(scn, seed, time_bound=1500)).items():
+                total[k] = [a + b for a, b in zip(total[k], row)]
+        table[cfg] = {f"{c} {lit}": dict(zip(("visible", "judged", "kept", "achieved"), r))
+                      for (c, lit), r in sorted(total.items())}
+    if args.json:
+        print(json.dumps(table, indent=1))
+        return
+    for cfg, rows in table.items():
+        print(f"{cfg} ({args.robots} robots x {args.containers} containers, {args.seeds} seeds, "
+              f"locks {args.locks}): visible / judged / kept / achieved")
+        for name, r in rows.items():
+            print(f"  {name:<58} {r['visible']:>4} {r['judged']:>4} {r['kept']:>4} {r['achieved']:>4}")
+
+
+if __name__ == "__main__":
+    main()
