@@ -102,6 +102,10 @@ def widths_for(scn: Scenario, max_now: int) -> Widths:
                   bits_for(max(len(scn.resources) - 1, 0)))
 
 
+MONITOR_PREFIX = "ach"
+"""Base names of the history variables: no step writes them; the transition sets each after
+the step from the next state (a ghost monitor for promises_achieved)."""
+
 DEFAULT_MAX_NOW = (1 << 15) - 1
 """The horizon of an encoding built without one (the engines derive theirs from the depth):
 states up to this time, or the scenario's own horizon if that is later."""
@@ -244,6 +248,10 @@ class StateVars:
         self.acq = [{r: b(f"acq{a}_{r}") for r in scn.resources} for a in agents]
         self.pend = [{r: b(f"pend{a}_{r}") for r in scn.resources} for a in agents]
         self.lrej = [b(f"lrej{a}") for a in agents]
+        self.ach = [{(sl, k): b(f"ach{a}_{sl}_{k}") for sl in scn.agent_slots[a]
+                     for k in range(len(scn.slots[sl].promises))} for a in agents]
+        # Goal.achieved: history (monitor) variables, set by the transition as a whole after
+        # the step (Encoding.monitor), never by a step's writes (MONITOR_PREFIX).
         self.delayed = [{r: b(f"delayed{a}_{r}") for r in self.lay.base_resources} for a in agents]
         self.variant = [bv(f"variant{a}", w.variant) for a in agents]
         self.pos = [bv(f"pos{a}", w.pos) for a in agents]
@@ -402,6 +410,8 @@ def _encode_goal(lay: Layout, out: Assignment, a: int, g: Goal | None) -> None:
     out[v.ends_at[a]] = 0 if none else _time(lay, g.ends_at)
     out[v.waiting[a]] = 0 if none else _time(lay, g.waiting_since)
     out[v.lrej[a]] = False if none else g.lock_rejected
+    for (sl, k), var in v.ach[a].items():
+        out[var] = not none and g.slot == sl and k in g.achieved
     refs = {} if none else {ref.agent: ref for ref in g.from_goals}
     for c in range(len(scn.agents)):
         ref = refs.get(c)
@@ -459,7 +469,9 @@ def _decode_goal(lay: Layout, x: Assignment, a: int) -> Goal | None:
                 -1 if variant == lay.w.no_plan else variant, int(x[v.pos[a]]),
                 bool(x[v.running[a]]), _untime(lay, int(x[v.ends_at[a]])),
                 _untime(lay, int(x[v.waiting[a]])), (),
-                frozenset(r for r in scn.resources if x[v.pend[a][r]]), bool(x[v.lrej[a]]))
+                frozenset(r for r in scn.resources if x[v.pend[a][r]]), bool(x[v.lrej[a]]),
+                frozenset(k for (sl, k), var in v.ach[a].items()
+                          if sl == int(x[v.gslot[a]]) and x[var]))
 
 
 def model_values(sv: StateVars, model: z3.ModelRef) -> dict[str, object]:
@@ -478,4 +490,4 @@ def state_equals(sv: StateVars, values: Mapping[str, object]) -> z3.BoolRef:
 
 __all__ = ["Layout", "StateVars", "Widths", "Writes", "Assignment", "encode_state",
            "decode_state", "model_values", "state_equals", "Unsupported", "EncodingError",
-           "widths_for", "horizon_for_depth", "max_jump", "atom_name"]
+           "widths_for", "horizon_for_depth", "max_jump", "atom_name", "MONITOR_PREFIX"]

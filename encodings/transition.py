@@ -17,7 +17,8 @@ import z3
 from promisecheck.encodings.formula_z3 import ZPromise, z3_all as _and, z3_any as _or
 from promisecheck.encodings.formula_z3 import z3_formulable, z3_promised_times
 from promisecheck.encodings.layout import (
-    Layout, StateVars, Unsupported, Writes, encode_state, horizon_for_depth, state_equals,
+    MONITOR_PREFIX, Layout, StateVars, Unsupported, Writes, encode_state, horizon_for_depth,
+    state_equals,
 )
 from promisecheck.model.executive import initial_state
 from promisecheck.model.formula import Atom, GAnd, GAtom, GEq, GForall, GNode, GNot
@@ -530,7 +531,20 @@ class Encoding:
         for r in self.lay.base_resources:
             u[v.delayed[a][r]] = False
         u[v.lrej[a]] = False
+        for var in v.ach[a].values():
+            u[var] = False
         return u
+
+    def monitor(self, w: StateVars, a: int, key: tuple[int, int]) -> z3.BoolRef:
+        """executive.note_achieved for template k of slot s in the next state w: the promise
+        exists there and its literal is in effect in a's view."""
+        s, k = key
+        t = self.scn.slots[s].promises[k]
+        if not self.scn.options.use_promises:
+            return z3.BoolVal(False)
+        valid = self.anchor(w, a) + self.time(t.offset)
+        return z3.And(self.promising(w, a), w.gslot[a] == s, self.stands(w, a, valid),
+                      self.literal(w, a, t.atom, t.negated))
 
     def commit_values(self, v: StateVars, a: int, s: int, fat: z3.BitVecRef) -> Writes:
         """executive.commit for slot s: required, delayed, plan variant, from-goals."""
@@ -560,6 +574,8 @@ class Encoding:
             u[v.req[a][r]] = self._required(r, slot.resources, delayed)
             u[v.acq[a][r]] = u[v.pend[a][r]] = False
         u[v.lrej[a]] = False
+        for var in v.ach[a].values():
+            u[var] = False
         self._commit_plan(v, a, slot, u)
         return u
 
@@ -877,7 +893,13 @@ class Encoding:
         conj = [_or(z3.And(self.picked(sel, c.kind, c.agent), c.guard) for c in cases)]
         conj.append(self.canonical_selector(sel))
         cur, nxt = v.all_vars(), w.all_vars()
-        conj += [nxt[name] == self.next_value(name, cur[name], cases, sel) for name in nxt]
+        conj += [nxt[name] == self.next_value(name, cur[name], cases, sel) for name in nxt
+                 if not name.startswith(MONITOR_PREFIX)]
+        for a in range(self.n):
+            for key, var in w.ach[a].items():
+                name = w.name_of(var)
+                conj.append(var == z3.Or(self.next_value(name, cur[name], cases, sel),
+                                         self.monitor(w, a, key)))
         return z3.And(conj)
 
     def next_value(self, name: str, var: z3.ExprRef, cases: list[StepCase], sel: Selector

@@ -730,5 +730,20 @@ def apply_step(scn: Scenario, s: State, step: Step, expander: Expander | None = 
         raise IllegalStep(f"{step.label(scn.agents)} is not enabled at t={s.now}")
     args = _step_args(s, step)
     if step.name in _EXPANDING:
-        return EFFECTS[step.name](scn, s, *args, expander)
-    return EFFECTS[step.name](scn, s, *args)
+        return note_achieved(scn, EFFECTS[step.name](scn, s, *args, expander))
+    return note_achieved(scn, EFFECTS[step.name](scn, s, *args))
+
+
+def note_achieved(scn: Scenario, s: State) -> State:
+    """The history monitor of every step (not an effect: it runs after each one): each goal
+    records the templates whose promise exists in `s` with its literal in effect in its
+    agent's view (Goal.achieved, read by the promises_achieved claim)."""
+    for a, ag in enumerate(s.agents):
+        g = ag.goal
+        if g is None:
+            continue
+        facts = view(scn, s, a)
+        now = {p.template for p in goal_promises(scn, s, a, g) if (p.atom in facts) != p.negated}
+        if not now <= g.achieved:
+            s = _set_goal(s, a, achieved=g.achieved | now)
+    return s

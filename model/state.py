@@ -53,6 +53,8 @@ class Goal:
     `waiting_since` is when the next action became next (for the pending timeout).
     `pending` are the mutexes asked for and not yet answered, `lock_rejected` says an answer
     was a rejection (per-mutex locks, cx.md §3.2; always empty/false with atomic locks).
+    `achieved` is a history (ghost) field for the promises_achieved claim: the templates whose
+    literal was in effect in the agent's view in some state in which the promise existed.
     """
     slot: int
     mode: Mode
@@ -73,6 +75,7 @@ class Goal:
     plan: tuple = ()
     pending: frozenset[str] = frozenset()
     lock_rejected: bool = False
+    achieved: frozenset[int] = frozenset()
 
 
 @dataclass(frozen=True, order=True)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 import z3
 
-from promisecheck.encodings.layout import EncodingError, Writes, encode_state
+from promisecheck.encodings.layout import MONITOR_PREFIX, EncodingError, Writes, encode_state
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model import executive
 from promisecheck.model.simulate import simulate
@@ -69,7 +69,8 @@ def test_the_executive_changes_only_the_encodings_write_set(name):
         run = simulate(scn, seed, scheduler="random", time_bound=120)
         for s, st, s2 in zip(run.states, run.steps, run.states[1:]):
             before, after = encode_state(enc.lay, s), encode_state(enc.lay, s2)
-            changed = {n for n in before if before[n] != after[n]}
+            changed = {n for n in before if before[n] != after[n]
+                       and not n.startswith(MONITOR_PREFIX)}   # history: set after every step
             assert changed <= writes[st.name], (name, st, changed - writes[st.name])
             seen.add(st.name)
     assert len(seen) >= 8, seen

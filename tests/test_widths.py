@@ -53,8 +53,9 @@ def test_negative_promise_offsets_are_refused_not_wrapped():
 
 def test_the_16_bit_wrap_is_gone():
     """The wrong verdict of the issue: with a pending timeout of 65535, BMC said "no
-    counterexample up to depth 12" on scenario4's promises_kept while BFS found one."""
-    scn = _with("scenario4", pending_timeout=65535)
+    counterexample up to depth 12" on scenario4's promises_kept while BFS found one (atomic
+    locks, as when the issue was found: per-mutex answers need more steps to get there)."""
+    scn = _with("scenario4", pending_timeout=65535, locks="atomic")
     got = bmc(scn, ("promises_kept",), 12)["promises_kept"]
     want = check_explicit(scn, ("promises_kept",), 12)[0]
     assert (got.status, got.depth) == (want.status, want.depth) == ("violated", 12), (got, want)
