@@ -535,16 +535,20 @@ class Encoding:
             u[var] = False
         return u
 
-    def monitor(self, w: StateVars, a: int, key: tuple[int, int]) -> z3.BoolRef:
-        """executive.note_achieved for template k of slot s in the next state w: the promise
-        exists there and its literal is in effect in a's view."""
+    def monitor(self, v: StateVars, w: StateVars, a: int, key: tuple[int, int]) -> z3.BoolRef:
+        """executive.note_achieved for template k of slot s on the step v → w: the goal is the
+        same in both, the promise exists in v with its literal in effect in a's view, and
+        v.now ≤ valid-at, w.now > made (the anchor), made < valid-at."""
         s, k = key
         t = self.scn.slots[s].promises[k]
         if not self.scn.options.use_promises:
             return z3.BoolVal(False)
-        valid = self.anchor(w, a) + self.time(t.offset)
-        return z3.And(self.promising(w, a), w.gslot[a] == s, self.stands(w, a, valid),
-                      self.literal(w, a, t.atom, t.negated))
+        same = z3.And(v.has_goal[a], w.has_goal[a], v.gslot[a] == w.gslot[a], v.gfat[a] == w.gfat[a])
+        made = self.anchor(v, a)
+        valid = made + self.time(t.offset)
+        return z3.And(same, self.promising(v, a), v.gslot[a] == s, self.stands(v, a, valid),
+                      self.literal(v, a, t.atom, t.negated), z3.ULE(v.now, valid),
+                      z3.UGT(w.now, made), z3.BoolVal(t.offset > 0))
 
     def commit_values(self, v: StateVars, a: int, s: int, fat: z3.BitVecRef) -> Writes:
         """executive.commit for slot s: required, delayed, plan variant, from-goals."""
@@ -899,7 +903,7 @@ class Encoding:
             for key, var in w.ach[a].items():
                 name = w.name_of(var)
                 conj.append(var == z3.Or(self.next_value(name, cur[name], cases, sel),
-                                         self.monitor(w, a, key)))
+                                         self.monitor(v, w, a, key)))
         return z3.And(conj)
 
     def next_value(self, name: str, var: z3.ExprRef, cases: list[StepCase], sel: Selector

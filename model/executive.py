@@ -730,20 +730,29 @@ def apply_step(scn: Scenario, s: State, step: Step, expander: Expander | None = 
         raise IllegalStep(f"{step.label(scn.agents)} is not enabled at t={s.now}")
     args = _step_args(s, step)
     if step.name in _EXPANDING:
-        return note_achieved(scn, EFFECTS[step.name](scn, s, *args, expander))
-    return note_achieved(scn, EFFECTS[step.name](scn, s, *args))
+        return note_achieved(scn, s, EFFECTS[step.name](scn, s, *args, expander))
+    return note_achieved(scn, s, EFFECTS[step.name](scn, s, *args))
 
 
-def note_achieved(scn: Scenario, s: State) -> State:
-    """The history monitor of every step (not an effect: it runs after each one): each goal
-    records the templates whose promise exists in `s` with its literal in effect in its
-    agent's view (Goal.achieved, read by the promises_achieved claim)."""
+def _meets_window(until: int, valid_at: int, offset: int) -> bool:
+    """A literal in effect from now ≤ valid-at until `until` holds at some time in (made,
+    valid-at], made = valid-at − offset: the window is not empty and is reached."""
+    return offset > 0 and until > valid_at - offset
+
+
+def note_achieved(scn: Scenario, s: State, s2: State) -> State:
+    """The history monitor of every step s → s2 (not an effect: it runs after each one).  A
+    goal that is the same in both records the templates whose promise exists in s with its
+    literal in effect in its agent's view while the time from s.now to s2.now meets (made,
+    valid-at] (s.now ≤ valid-at, s2.now > made, made < valid-at).  Goal.achieved is what the promises_achieved claim reads."""
     for a, ag in enumerate(s.agents):
-        g = ag.goal
-        if g is None:
+        g, g2 = ag.goal, s2.agents[a].goal
+        if g is None or g2 is None or goal_ref(a, g) != goal_ref(a, g2):
             continue
         facts = view(scn, s, a)
-        now = {p.template for p in goal_promises(scn, s, a, g) if (p.atom in facts) != p.negated}
-        if not now <= g.achieved:
-            s = _set_goal(s, a, achieved=g.achieved | now)
-    return s
+        got = {p.template for p in goal_promises(scn, s, a, g)
+               if (p.atom in facts) != p.negated and s.now <= p.valid_at
+               and _meets_window(s2.now, p.valid_at, scn.slots[g.slot].promises[p.template].offset)}
+        if not got <= g2.achieved:
+            s2 = _set_goal(s2, a, achieved=g2.achieved | got)
+    return s2

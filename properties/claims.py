@@ -340,6 +340,55 @@ def kept_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
     return _or(bad)
 
 
+# ============================================================================ promises_achieved
+def achieved_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | None:
+    """promises_achieved: every promise is achieved — its literal was in effect in its
+    promiser's view at some time after the promise was made (the anchor: formulation under
+    cx, dispatch under paper) and no later than its valid-at V.  Judged where promises_kept
+    judges: when time passes V while the promise exists (the step's own interval counts),
+    and when its goal completes and withdraws it.  Goal.achieved (executive.note_achieved)
+    holds the history.  Not judged: the promises of a stalled agent (as promises_kept) and
+    do-not-invalidate orphans, whose history ends with their goal.  Neither reading implies
+    the other: a promise whose literal holds at V only because it held when it was made (V =
+    made) is kept, not achieved; one achieved early and undone before V is achieved, not kept."""
+    if not scn.options.use_promises or st.name not in ("advance_time", "complete_goal"):
+        return None
+    for a, ag in enumerate(s.agents):
+        g, g2 = ag.goal, s2.agents[a].goal
+        if g is None or ag.phase == Phase.STALLED or (st.name == "complete_goal" and st.agent != a):
+            continue
+        for p in goal_promises(scn, s, a, g):
+            if p.template in g2.achieved:
+                continue
+            if st.name == "advance_time" and s.now <= p.valid_at < s2.now:
+                return (f"{_promiser(scn, s, p)}: promise {_literal(p.atom, p.negated)}@{p.valid_at} "
+                        f"never in effect after it was made (time {s.now} → {s2.now})")
+            if st.name == "complete_goal" and not (p.dni and scn.options.semantics == "cx"):
+                return (f"{scn.slots[g.slot].name}@{scn.agents[a]} completed at t={s.now}, withdrawing "
+                        f"its promise {_literal(p.atom, p.negated)}@{p.valid_at}, never achieved")
+    return None
+
+
+def achieved_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
+    if not enc.scn.options.use_promises:
+        return z3.BoolVal(False)
+    v, w, sel = enc.sv(i), enc.sv(i + 1), enc.sel(i)
+    advance = enc.picked(sel, "advance_time", None)
+    bad = []
+    for b in range(enc.n):
+        live = v.phase[b] != int(Phase.STALLED)
+        done = enc.picked(sel, "complete_goal", b)
+        for (sl, k), ach in w.ach[b].items():
+            t = enc.scn.slots[sl].promises[k]
+            valid = enc.anchor(v, b) + enc.time(t.offset)
+            exists = z3.And(enc.promising(v, b), v.gslot[b] == sl, enc.stands(v, b, valid))
+            missed = z3.And(exists, z3.Not(ach))
+            bad.append(z3.And(advance, live, missed, z3.ULE(v.now, valid), z3.ULT(valid, w.now)))
+            if not enc.survives_goal(t.dni):
+                bad.append(z3.And(done, missed))
+    return _or(bad)
+
+
 # ============================================================================ registry
 def _state_claim(name, conc, sym) -> Claim:
     return Claim(name, "state", conc.__doc__ or "", conc, sym)
@@ -355,6 +404,8 @@ CLAIMS: dict[str, list[Claim]] = {
     "lifecycle_legal": [Claim("lifecycle_legal", "step", lifecycle_concrete.__doc__ or "",
                               lifecycle_concrete, lifecycle_symbolic)],
     "promises_kept": [Claim("promises_kept", "step", kept_concrete.__doc__ or "", kept_concrete, kept_symbolic)],
+    "promises_achieved": [Claim("promises_achieved", "step", achieved_concrete.__doc__ or "",
+                                achieved_concrete, achieved_symbolic)],
 }
 PROPERTIES: tuple[str, ...] = tuple(CLAIMS)
 

@@ -15,7 +15,7 @@ from promisecheck.model.scenario import (
 )
 
 ALL = ("deadlock_freedom", "promise_graph_acyclic", "timeout_soundness",
-       "resources_held_exclusively", "lifecycle_legal", "promises_kept")
+       "resources_held_exclusively", "lifecycle_legal", "promises_kept", "promises_achieved")
 
 
 def _e(pred: str, *terms: str, pos: bool = True) -> EffectSpec:
@@ -35,6 +35,9 @@ class Mini:
     start_may_fail: bool = False
     may_stall: tuple[str, ...] = ()
     move_duration: int = 5
+    filled_offset: int | None = None   # StartMachine also promises M1 FILLED at this offset
+    start_then_move: bool = False      # StartMachine's plan moves its robot after starting M1
+    end: str = "(exists (?c - container) (container-filled ?c PROCESSITE))"
     options: Options = field(default_factory=Options)
 
 
@@ -62,11 +65,16 @@ def mini_spec(name: str, k: Mini) -> ScenarioSpec:
                     _e("container-filled", "?c", "PROCESSITE"), _e("machine-in-state", "?m", "IDLE")),
                    (2, 2), 2.0),
     )
+    start_promises = [PromiseSpec("machine-in-state", ("?m", "READY"), False, k.ready_offset)]
+    if k.filled_offset is not None:
+        start_promises.append(PromiseSpec("machine-in-state", ("?m", "FILLED"), False, k.filled_offset))
+    start_plan = [("start-machine", ("?m",))]
+    if k.start_then_move:
+        start_plan.append(("move", ("?r", "BASE", "M1-OUTPUT")))
     start = GoalClassSpec(
         "START-MACHINE", "START-MACHINE", (("?r", "robot"), ("?m", "machine")),
         "(and (can-start ?r) (machine-in-state ?m FILLED))", None, 0, ("?m",),
-        (PromiseSpec("machine-in-state", ("?m", "READY"), False, k.ready_offset),),
-        (PlanSpec((("start-machine", ("?m",)),)),), constants=(("?m", "M1"),))
+        tuple(start_promises), (PlanSpec(tuple(start_plan)),), constants=(("?m", "M1"),))
     clean = GoalClassSpec(
         "CLEAN-MACHINE", "CLEAN-MACHINE", (("?r", "robot"), ("?m", "machine"), ("?c", "container")),
         "(and (can-clean ?r) (robot-carries ?r ?c) (container-can-be-filled ?c) (machine-in-state ?m READY))",
@@ -84,7 +92,7 @@ def mini_spec(name: str, k: Mini) -> ScenarioSpec:
     objects = {"robot": k.robots, "container": tuple(conts.values()), "location": ("BASE", "M1-OUTPUT"),
                "machine": ("M1",), "machine-state": ("IDLE", "FILLED", "READY"), "material": ("PROCESSITE",)}
     return ScenarioSpec(name, objects, preds, actions, (start, clean), agents, shared, static,
-                        "(exists (?c - container) (container-filled ?c PROCESSITE))", k.options,
+                        k.end, k.options,
                         horizon=400, source=f"catalogue:{name}")
 
 
@@ -140,7 +148,7 @@ CATALOGUE: tuple[Entry, ...] = (
           "cycle until both are rejected (promise_graph_acyclic violated; atomic locks: holds)",
           Mini(starters=("WALL-E", "R2D2"), clean_needs_machine=True, may_stall=("WALL-E",)),
           _holds(deadlock_freedom="violated", promises_kept="violated",
-                 promise_graph_acyclic="violated"), depth=25,
+                 promises_achieved="violated", promise_graph_acyclic="violated"), depth=25,
           planted="deadlock_freedom", slow=True),
     Entry("bug-timeout-shorter-than-promise", "planted: a pending timeout (2 s) shorter than the "
           "promised wait (READY promised 10 s after formulation)",
@@ -165,7 +173,8 @@ CATALOGUE: tuple[Entry, ...] = (
           planted="lifecycle_legal"),
     Entry("promise-late", "StartMachine promises READY 2 s after formulation, but start-machine "
           "takes 4 s (depth 14: per-mutex locks take two answer steps more than atomic ones)",
-          Mini(ready_offset=2), _holds(promises_kept="violated"), depth=14,
+          Mini(ready_offset=2), _holds(promises_kept="violated", promises_achieved="violated"),
+          depth=14,
           planted="promises_kept"),
     Entry("mutual-rejection", "two robots may start M1 (no cleaner). Per-mutex locks: each "
           "StartMachine asks for PROMISE-M1 and M1, WALL-E wins one and R2D2 the other, both "
@@ -177,6 +186,19 @@ CATALOGUE: tuple[Entry, ...] = (
           "answers) of a later issue. Atomic locks cannot show it: one goal takes both",
           Mini(starters=("WALL-E", "R2D2"), cleaners=()),
           _holds(promise_graph_acyclic="violated"), depth=12),
+    Entry("promise-of-the-present", "planted: StartMachine also promises M1 FILLED at +0, i.e. "
+          "what already holds when it is made. promises_kept holds (FILLED is in effect at the "
+          "valid-at); promises_achieved is violated: the literal is never in effect after the "
+          "promise was made and no later than its valid-at",
+          Mini(filled_offset=0), _holds(promises_achieved="violated"), depth=14,
+          planted="promises_achieved"),
+    Entry("promise-consumed-early", "planted: StartMachine moves its robot after starting M1, "
+          "so R2D2's collect turns READY into IDLE (t=9) before WALL-E's READY@10 is judged; "
+          "the mission ends when WALL-E arrives (t=11). "
+          "promises_achieved holds (READY was in effect in between); promises_kept is violated: "
+          "the issue's early READY that the kept reading counts as broken",
+          Mini(start_then_move=True, end="(robot-at WALL-E M1-OUTPUT)"),
+          _holds(promises_kept="violated"), depth=30),
 )
 
 
