@@ -7,8 +7,11 @@ promised literal, over simulated runs (issue 12 item 5).
 kept      the literal is in effect in the promiser's view at its valid-at V (promises_kept:
           judged when time passes V while the promise exists, or when its goal completes
           at or before V and withdraws it);
-achieved  the literal was in effect in the promiser's view in some state at a time t with
-          made ≤ t ≤ V, made = the formulation time (cx: promises are made at formulation).
+achieved  the literal was in effect in the promiser's view at some time t with made < t ≤ V
+          while the promise existed, made = the formulation time (cx): Goal.achieved, the
+          history the promises_achieved claim reads (executive.note_achieved); for a
+          do-not-invalidate promise that outlives its goal (an orphan), which the claim does
+          not judge, the same test is applied here to the orphan's states.
 A promise counts once it became visible (its goal was dispatched).  "judged" counts the
 promises promises_kept judges (the others were withdrawn by a failure or outlived the run).
 """
@@ -19,7 +22,7 @@ import dataclasses
 import json
 from collections import defaultdict
 
-from promisecheck.model.executive import promises, view
+from promisecheck.model.executive import goal_ref, promises, view
 from promisecheck.model.simulate import Run, simulate
 from promisecheck.scenarios.xenonite import CONFIGURATIONS, xenonite
 from promisecheck.model.scenario import Options
@@ -34,10 +37,15 @@ def readings(run: Run) -> dict[tuple[str, str], list[int]]:
     scn = run.scenario
     seen: dict[tuple, object] = {}
     judged: dict[tuple, bool] = {}
+    orphan_achieved: set[tuple] = set()
     for s, st, s2 in zip(run.states, run.steps, run.states[1:]):
         for p in promises(scn, s):
             key = (p.goal, p.template)
             seen.setdefault(key, p)
+            offset = scn.slots[p.goal.slot].promises[p.template].offset
+            if (p in s.agents[p.goal.agent].orphans and _in_effect(run, s, p) and offset > 0
+                    and s.now <= p.valid_at and s2.now > p.valid_at - offset):
+                orphan_achieved.add(key)
             if key in judged:
                 continue
             passes = st.name == "advance_time" and s.now <= p.valid_at < s2.now
@@ -46,16 +54,16 @@ def readings(run: Run) -> dict[tuple[str, str], list[int]]:
             if passes or done:
                 judged[key] = _in_effect(run, s, p)
     out: dict[tuple[str, str], list[int]] = defaultdict(lambda: [0, 0, 0, 0])
+    achieved = {(goal_ref(a, ag.goal), t) for s in run.states for a, ag in enumerate(s.agents)
+                if ag.goal is not None for t in ag.goal.achieved}
     for key, p in seen.items():
-        made = p.goal.formulated_at
-        achieved = any(made <= s.now <= p.valid_at and _in_effect(run, s, p) for s in run.states)
         cls = scn.slots[p.goal.slot].name.split("(")[0]
         lit = f"{'not ' if p.negated else ''}({p.atom[0]} {' '.join(p.atom[1])})"
         row = out[(cls, lit)]
         row[0] += 1
         row[1] += key in judged
         row[2] += judged.get(key, False)
-        row[3] += achieved
+        row[3] += key in achieved or key in orphan_achieved
     return out
 
 

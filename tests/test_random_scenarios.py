@@ -275,7 +275,9 @@ def test_a_satisfied_precondition_names_no_promiser() -> None:
     none.  Fixed in encodings/transition.py commit_values."""
     scn = _sat_with_a_tied_promise()
     s = initial_state(scn)
-    for st in (Step("formulate_goals", 0, (("goal", 0),)), Step("request_locks", 0),
-               Step("dispatch_goal", 0)):
+    for st in (Step("formulate_goals", 0, (("goal", 0),)), Step("request_locks", 0)):
         s = apply_step(scn, s, st)
+    for r in sorted(s.agents[0].goal.pending):      # per-mutex locks: each answer a step
+        s = apply_step(scn, s, Step("grant_lock", 0, (("resource", r),)))
+    s = apply_step(scn, s, Step("dispatch_goal", 0))
     _agree_at(Encoding(scn), s, "R2 formulating G2 while G1's promise is valid now")
