@@ -180,7 +180,7 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("deadlock-missing-disjunct", "deadlocked ignores that time can advance",
            f"{ENC}.deadlocked",
            edited(f"{ENC}.deadlocked", ", z3.Not(self.guard_advance_time(v)))", ")"),
-           "catalogue_verdicts", ("scenario3", "deadlock_freedom", 8)),
+           "catalogue_verdicts", ("scenario3", "deadlock_freedom", 14)),
     Mutant("handover-keeps-token", "acquire_delayed does not release PROMISE-r",
            f"{ENC}.effect_acquire_delayed", wrapper(acquire_delayed_keeps_token),
            "one_step_agreement", ("handover", SEEDS, 30)),
