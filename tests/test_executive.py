@@ -105,7 +105,7 @@ def test_cli_formula_answers_json() -> None:
 
 def test_cli_check_exit_codes_and_trace(tmp_path) -> None:
     trace = tmp_path / "cx.itf.json"
-    out = _cli("check", "bug-take-delayed-resource", "--depth", "10", "--trace", str(trace))
+    out = _cli("check", "bug-take-delayed-resource", "--depth", "12", "--trace", str(trace))
     assert out.returncode == 1, (out.returncode, out.stderr[-500:])
     assert "resources_held_exclusively" in out.stdout and trace.exists()
     rep = _cli("replay", str(trace))
@@ -127,7 +127,7 @@ def test_cli_bad_arguments_are_bad_input_not_unknown() -> None:
 def test_cli_bfs_engine_agrees_with_bmc_on_a_planted_bug() -> None:
     got = {}
     for engine in ("bmc", "bfs"):
-        out = _cli("check", "bug-lock-kept-on-failure", "--engine", engine, "--depth", "12")
+        out = _cli("check", "bug-lock-kept-on-failure", "--engine", engine, "--depth", "15")
         assert out.returncode == 1, (engine, out.stderr[-300:])
         got[engine] = [ln.split()[0:3] for ln in out.stdout.splitlines() if ln.startswith("  ")][:6]
     assert got["bmc"] == got["bfs"], got
