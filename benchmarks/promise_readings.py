@@ -25,7 +25,6 @@ from collections import defaultdict
 from promisecheck.model.executive import goal_ref, promises, view
 from promisecheck.model.simulate import Run, simulate
 from promisecheck.scenarios.xenonite import CONFIGURATIONS, xenonite
-from promisecheck.model.scenario import Options
 
 
 def _in_effect(run: Run, s, p) -> bool:

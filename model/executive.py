@@ -744,7 +744,8 @@ def note_achieved(scn: Scenario, s: State, s2: State) -> State:
     """The history monitor of every step s → s2 (not an effect: it runs after each one).  A
     goal that is the same in both records the templates whose promise exists in s with its
     literal in effect in its agent's view while the time from s.now to s2.now meets (made,
-    valid-at] (s.now ≤ valid-at, s2.now > made, made < valid-at).  Goal.achieved is what the promises_achieved claim reads."""
+    valid-at] (s.now ≤ valid-at, s2.now > made, made < valid-at).  Goal.achieved is what
+    the promises_achieved claim reads."""
     for a, ag in enumerate(s.agents):
         g, g2 = ag.goal, s2.agents[a].goal
         if g is None or g2 is None or goal_ref(a, g) != goal_ref(a, g2):

@@ -239,7 +239,11 @@ def test_certificate_refuses_a_state_set_without_the_initial_state() -> None:
 
 
 def test_certificate_refuses_a_violated_property() -> None:
-    exp = explore(_scn("bug-reject-to-formulated"), 12)
+    """Atomic locks: the planted entry's states are exhausted within depth 12 (with per-mutex
+    locks the robots' mutual rejections go on to the horizon)."""
+    spec = _scn("bug-reject-to-formulated").spec
+    scn = compile_scenario(replace(spec, options=replace(spec.options, locks="atomic")))
+    exp = explore(scn, 12)
     assert exp.status == EXHAUSTED, exp.status
     why = certify_closed(exp, ("lifecycle_legal",))["lifecycle_legal"]
     assert why is not None and "step claims" in why, why
@@ -247,7 +251,7 @@ def test_certificate_refuses_a_violated_property() -> None:
 
 def test_counterexample_that_does_not_replay_is_rejected() -> None:
     """Mislabel the first edge of the shortest path: replay must refuse the trace."""
-    exp = explore(_scn("bug-take-delayed-resource"), 8)
+    exp = explore(_scn("bug-take-delayed-resource"), 12)
     hit = first_violation(exp, "resources_held_exclusively")
     assert hit is not None and hit.depth >= 1, hit
     good = verdicts_of(exp, ("resources_held_exclusively",))[0]

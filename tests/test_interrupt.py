@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+from promisecheck.properties.claims import PROPERTIES
+
 PROMISECHECK = Path(sys.executable).with_name("promisecheck")
 
 
@@ -40,5 +42,5 @@ def test_sigint_during_bmc_prints_the_table_and_exits_unknown() -> None:
     assert "Traceback" not in err, err[-2000:]
     assert code == 2, (code, out[-1000:], err[-1000:])
     rows = [ln for ln in out.splitlines() if ln.startswith("  ")]
-    assert len(rows) == 6 and all("interrupted" in r for r in rows), out
+    assert len(rows) == len(PROPERTIES) and all("interrupted" in r for r in rows), out
     assert "violated" not in out and "counterexample rejected" not in out, out
