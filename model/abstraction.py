@@ -8,7 +8,9 @@ reference's formulation time keeps its identity only as "is the referenced goal 
 agent's current goal", the one thing the steps read from it.  Why this is exact for the
 liveness properties (properties/liveness.py) is in docs/liveness.md; tests/test_liveness.py
 checks it on random scenarios: shifting a state in time, or changing a time beyond the cap,
-leaves the abstraction of every successor the same.
+leaves the abstraction of every successor the same.  The per-mutex lock fields of a goal
+(`pending`, `lock_rejected`) and the `achieved` history hold no times, so they are kept as
+they are.
 """
 from __future__ import annotations
 

@@ -51,6 +51,10 @@ class Goal:
 
     `plan_variant` indexes the slot's plan library; -1 means `plan` came from a planner.
     `waiting_since` is when the next action became next (for the pending timeout).
+    `pending` are the mutexes asked for and not yet answered, `lock_rejected` says an answer
+    was a rejection (per-mutex locks, cx.md §3.2; always empty/false with atomic locks).
+    `achieved` is a history (ghost) field for the promises_achieved claim: the templates whose
+    literal was in effect in the agent's view in some state in which the promise existed.
     """
     slot: int
     mode: Mode
@@ -69,6 +73,9 @@ class Goal:
     ends_at: int
     waiting_since: int
     plan: tuple = ()
+    pending: frozenset[str] = frozenset()
+    lock_rejected: bool = False
+    achieved: frozenset[int] = frozenset()
 
 
 @dataclass(frozen=True, order=True)

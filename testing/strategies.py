@@ -200,13 +200,16 @@ def goal_class_specs(draw: DrawFn, name: str, atoms: Atoms, actions: Sequence[Ac
 @st.composite
 def options(draw: DrawFn) -> Options:
     """Both semantics, promises on/off, replication, PROMISE-r resources, pending timeout,
-    MAINTAIN frequency; never a planted bug.  The CX defaults come first."""
+    MAINTAIN frequency, lock protocol, promise expiry; never a planted bug.  The CX defaults
+    come first."""
     return Options(semantics=draw(st.sampled_from(["cx", "paper"])),
                    use_promises=draw(st.sampled_from([True, True, True, False])),
                    replicate_promises=draw(st.sampled_from([True, False])),
                    promise_resources=draw(st.sampled_from([True, False])),
                    pending_timeout=draw(timeouts()),
-                   reformulate_after=draw(st.sampled_from([1, 0, 2])))
+                   reformulate_after=draw(st.sampled_from([1, 0, 2])),
+                   locks=draw(st.sampled_from(["per-mutex", "atomic"])),
+                   promise_expiry=draw(st.sampled_from(["by-promiser", "global"])))
 
 
 # --------------------------------------------------------------------------------------------

@@ -13,6 +13,7 @@ import pytest
 
 from promisecheck.cli.main import main
 from promisecheck.model.scenario import compile_scenario
+from promisecheck.model.simulate import simulate
 from promisecheck.scenarios import catalogue
 from promisecheck.scenarios.xenonite import xenonite_file, xenonite_spec
 
@@ -96,9 +97,15 @@ def _json_out(capsys, argv) -> dict:
 
 
 def test_simulate_the_xenonite_file_gives_todays_makespans(capsys):
+    """279 s with per-mutex lock answers (the default since issue 12: the extra answer steps
+    change the seeded interleaving); atomic locks give the 278 s measured before."""
     r = _json_out(capsys, ["simulate", xenonite_file(), "--json"])
     got = (r["with_promises"]["makespan"], r["without_promises"]["makespan"])
-    assert got == (278, 300), got
+    assert got == (279, 300), got
+    spec = xenonite_spec()
+    atomic = dataclasses.replace(spec, options=dataclasses.replace(spec.options, locks="atomic"))
+    run = simulate(compile_scenario(atomic), 0, scheduler="effects-first")
+    assert run.makespan == 278, run.makespan
     a = _json_out(capsys, ["simulate", xenonite_file(), "--configuration", "dec2021", "--json"])
     b = _json_out(capsys, ["simulate", "xenonite", "--configuration", "dec2021", "--json"])
     got = [(x["with_promises"]["makespan"], x["without_promises"]["makespan"]) for x in (a, b)]
