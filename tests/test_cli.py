@@ -209,7 +209,7 @@ def test_check_writes_trace_and_timeline_without_warnings(tmp_path, capsys) -> N
     trace, png = tmp_path / "t.itf.json", tmp_path / "t.png"
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        code, out, err = run(capsys, "check", "bug-take-delayed-resource", "--depth", "10",
+        code, out, err = run(capsys, "check", "bug-take-delayed-resource", "--depth", "12",
                              "--trace", str(trace), "--timeline", str(png))
     assert code == 1, (code, err[-300:])
     assert json.loads(trace.read_text())["#meta"]["source"] == "promisecheck"
@@ -223,7 +223,7 @@ def test_check_and_finding_report_through_one_function(tmp_path, capsys, monkeyp
     seen = []
     monkeypatch.setattr(cli, "report_violation",
                         lambda shown, outputs, sa, **kw: seen.append((shown.property, outputs)))
-    run(capsys, "check", "bug-take-delayed-resource", "--depth", "10")
+    run(capsys, "check", "bug-take-delayed-resource", "--depth", "12")   # per-mutex answers
     run(capsys, "finding", "xenonite-deliver-filled-late", "--trace", str(tmp_path / "f.json"))
     got = [p for p, _ in seen]
     assert got == ["resources_held_exclusively", "promises_kept"], got

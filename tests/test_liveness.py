@@ -131,13 +131,33 @@ def test_with_a_pending_timeout_every_wait_ends():
         assert "all" in got[name].reason and "explored" in got[name].reason, got[name].reason
 
 
+def _scenario4(locks: str) -> Scenario:
+    spec = entry("scenario4").scenario().spec
+    return compile_scenario(replace(spec, options=replace(spec.options, locks=locks)))
+
+
 def test_a_stalled_robot_holding_the_machine_makes_the_other_retry_forever():
-    """scenario4: WALL-E stalls holding M1; R2D2 formulates START-MACHINE and is rejected every
-    cycle, forever: a lasso of formulate/reject/retract/advance_time."""
-    v = check_liveness(entry("scenario4").scenario(), ("no_livelock",))["no_livelock"]
+    """scenario4 with atomic locks: WALL-E stalls holding M1; R2D2 formulates START-MACHINE and
+    is rejected every cycle, forever: a lasso of formulate/reject/retract/advance_time after
+    the stall.  (With per-mutex locks, the default, scenario4 has a second livelock without
+    any stall, the two START-MACHINEs rejecting each other as in mutual-rejection; which of
+    the two the search returns depends on set order, so the stall is pinned here.)"""
+    v = check_liveness(_scenario4("atomic"), ("no_livelock",))["no_livelock"]
     assert v.status == "violated" and v.trace.loop < len(v.trace.states) - 1, v
     cycle = {st.name for st in v.trace.steps[v.trace.loop:]}
     assert {"formulate_goals", "reject_goal", "advance_time"} <= cycle, cycle
+    assert "stall_agent" in {st.name for st in v.trace.steps[:v.trace.loop]}, v.trace.steps
+
+
+def test_scenario4_livelocks_under_per_mutex_locks_too():
+    """Per-mutex locks: a lasso of rejections (reject_goal after the stall, or
+    reject_lock/release_on_reject of the mutual rejection); no goal is dispatched on it."""
+    v = check_liveness(_scenario4("per-mutex"), ("no_livelock",))["no_livelock"]
+    assert v.status == "violated" and v.trace.loop < len(v.trace.states) - 1, v
+    cycle = {st.name for st in v.trace.steps[v.trace.loop:]}
+    assert {"formulate_goals", "retract_goal", "advance_time"} <= cycle, cycle
+    assert cycle & {"reject_goal", "release_on_reject"}, cycle
+    assert "dispatch_goal" not in cycle, cycle
 
 
 def test_scenario3_has_no_lasso():
