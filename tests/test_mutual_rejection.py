@@ -18,16 +18,15 @@ from promisecheck.model.executive import initial_state, successors
 from promisecheck.model.scenario import Scenario, compile_scenario
 from promisecheck.model.state import Mode, State, Step
 from promisecheck.proofs.trace import replay
-from promisecheck.scenarios.catalogue import entry, mini_spec
+from promisecheck.scenarios.catalogue import entry
 
 ROUNDS = 3
 FILLED = ("machine-in-state", ("M1", "FILLED"))
 
 
 def _scenario(locks: str) -> Scenario:
-    e = entry("mutual-rejection")
-    knobs = replace(e.knobs, options=replace(e.knobs.options, locks=locks))
-    return compile_scenario(mini_spec(e.name, knobs))
+    spec = entry("mutual-rejection").scenario().spec
+    return compile_scenario(replace(spec, options=replace(spec.options, locks=locks)))
 
 
 def _no_progress(s: State) -> bool:

@@ -138,7 +138,7 @@ def test_trace_names_the_file_and_replay_notices_a_change(tmp_path, capsys):
     shutil.copytree(Path(xenonite_file()).parent, tmp_path / "files")
     scen = str(tmp_path / "files" / "catalogue" / "promise-late.cx")
     trace = str(tmp_path / "t.json")
-    assert main(["check", scen, "--depth", "12", "--property", "promises_kept",
+    assert main(["check", scen, "--depth", "14", "--property", "promises_kept",
                  "--trace", trace]) == 1
     meta = json.loads(Path(trace).read_text())["#meta"]["scenario_args"]
     assert meta["scenario_file"] == os.path.abspath(scen), meta
