@@ -17,11 +17,13 @@ from promisecheck.model.errors import InputError
 from promisecheck.model.scenario import Options, Scenario, ScenarioSpec, compile_scenario
 
 ALL = ("deadlock_freedom", "promise_graph_acyclic", "timeout_soundness",
-       "resources_held_exclusively", "lifecycle_legal", "promises_kept")
+       "resources_held_exclusively", "lifecycle_legal", "promises_kept", "promises_achieved")
 NAMES = ("scenario1", "scenario2", "scenario3", "scenario4", "bug-promises-at-formulation",
          "bug-no-timeout-promiser-fails", "bug-timeout-shorter-than-promise",
          "bug-take-delayed-resource", "bug-lock-kept-on-failure", "bug-promise-kept-on-failure",
-         "bug-reject-to-formulated", "promise-late")
+         "bug-reject-to-formulated", "promise-late", "mutual-rejection", "promise-of-the-present",
+         "promise-consumed-early")
+DEFAULT_END = "(exists (?c - container) (container-filled ?c PROCESSITE))"
 
 
 def files_dir() -> str:
@@ -41,6 +43,9 @@ class Mini:
     start_may_fail: bool = False
     may_stall: tuple[str, ...] = ()
     move_duration: int = 5
+    filled_offset: int | None = None   # StartMachine also promises M1 FILLED at this offset
+    start_then_move: bool = False      # StartMachine's plan moves its robot after starting M1
+    end: str = DEFAULT_END             # the default, or one flat literal such as (robot-at R L)
     options: Options = field(default_factory=Options)
 
 
@@ -49,9 +54,23 @@ def mini_parameters(k: Mini) -> dict[str, object]:
     out: dict[str, object] = {f.name.replace("_", "-"): getattr(k, f.name)
                               for f in dataclasses.fields(k) if f.name != "options"}
     out["robot-names"] = out.pop("robots")   # not "robots": the command line's --robots is a count
-    for key in ("clean-needs-machine", "start-may-fail"):
+    for key in ("clean-needs-machine", "start-may-fail", "start-then-move"):
         out[key] = "yes" if out[key] else "no"
+    out["filled-offset"] = "none" if k.filled_offset is None else k.filled_offset
+    out["end"] = _end_parameter(k.end)
     return out
+
+
+def _end_parameter(end: str) -> object:
+    """The file's `end` parameter: `default`, or the atoms of one flat literal."""
+    if end == DEFAULT_END:
+        return "default"
+    atoms = end.strip().removeprefix("(").removesuffix(")").split()
+    if not (end.strip().startswith("(") and end.strip().endswith(")")) or not atoms \
+            or any(c in "()" for a in atoms for c in a):
+        raise InputError(f"Mini.end: expected the default end or one flat literal such as "
+                         f"(robot-at WALL-E M1-OUTPUT), got {end!r}", source="catalogue.Mini")
+    return tuple(atoms)
 
 
 def mini_spec(name: str, k: Mini) -> ScenarioSpec:

@@ -755,6 +755,11 @@ class _Builder:
             elif h in ("replicate-promises", "promise-resources") and len(o.items) == 2 \
                     and o.items[1].text in ("yes", "no"):
                 kw[h.replace("-", "_")] = o.items[1].text == "yes"
+            elif h == "locks" and len(o.items) == 2 and o.items[1].text in ("per-mutex", "atomic"):
+                kw["locks"] = o.items[1].text
+            elif h == "promise-expiry" and len(o.items) == 2 \
+                    and o.items[1].text in ("by-promiser", "global"):
+                kw["promise_expiry"] = o.items[1].text
             elif h == "pending-timeout" and len(o.items) == 2:
                 kw["pending_timeout"] = (None if o.items[1].text == "none" else
                                          self._count(o, "a pending timeout in seconds"))
@@ -766,7 +771,8 @@ class _Builder:
                     kw["bug_" + b.text.replace("-", "_")] = True
             else:
                 raise o.error("expected (semantics cx|paper), (replicate-promises yes|no), "
-                              "(promise-resources yes|no), (pending-timeout S|none) or "
+                              "(promise-resources yes|no), (locks per-mutex|atomic), "
+                              "(promise-expiry by-promiser|global), (pending-timeout S|none) or "
                               "(planted-bug NAME...)")
         return Options(**kw)
 

@@ -131,13 +131,33 @@ def test_with_a_pending_timeout_every_wait_ends():
         assert "all" in got[name].reason and "explored" in got[name].reason, got[name].reason
 
 
+def _scenario4(locks: str) -> Scenario:
+    spec = entry("scenario4").scenario().spec
+    return compile_scenario(replace(spec, options=replace(spec.options, locks=locks)))
+
+
 def test_a_stalled_robot_holding_the_machine_makes_the_other_retry_forever():
-    """scenario4: WALL-E stalls holding M1; R2D2 formulates START-MACHINE and is rejected every
-    cycle, forever: a lasso of formulate/reject/retract/advance_time."""
-    v = check_liveness(entry("scenario4").scenario(), ("no_livelock",))["no_livelock"]
+    """scenario4 with atomic locks: WALL-E stalls holding M1; R2D2 formulates START-MACHINE and
+    is rejected every cycle, forever: a lasso of formulate/reject/retract/advance_time after
+    the stall.  (With per-mutex locks, the default, scenario4 has a second livelock without
+    any stall, the two START-MACHINEs rejecting each other as in mutual-rejection; which of
+    the two the search returns depends on set order, so the stall is pinned here.)"""
+    v = check_liveness(_scenario4("atomic"), ("no_livelock",))["no_livelock"]
     assert v.status == "violated" and v.trace.loop < len(v.trace.states) - 1, v
     cycle = {st.name for st in v.trace.steps[v.trace.loop:]}
     assert {"formulate_goals", "reject_goal", "advance_time"} <= cycle, cycle
+    assert "stall_agent" in {st.name for st in v.trace.steps[:v.trace.loop]}, v.trace.steps
+
+
+def test_scenario4_livelocks_under_per_mutex_locks_too():
+    """Per-mutex locks: a lasso of rejections (reject_goal after the stall, or
+    reject_lock/release_on_reject of the mutual rejection); no goal is dispatched on it."""
+    v = check_liveness(_scenario4("per-mutex"), ("no_livelock",))["no_livelock"]
+    assert v.status == "violated" and v.trace.loop < len(v.trace.states) - 1, v
+    cycle = {st.name for st in v.trace.steps[v.trace.loop:]}
+    assert {"formulate_goals", "retract_goal", "advance_time"} <= cycle, cycle
+    assert cycle & {"reject_goal", "release_on_reject"}, cycle
+    assert "dispatch_goal" not in cycle, cycle
 
 
 def test_scenario3_has_no_lasso():
@@ -167,3 +187,31 @@ def test_a_cycle_that_ends_the_wait_or_starves_an_agent_is_no_lasso():
     msg, why = lasso_violation(entry("scenario4").scenario(), "deadlock_freedom", c.states,
                                c.steps, c.loop)
     assert msg is None and "liveness property" in why, why
+
+
+def _mutual_rejection(locks: str) -> Scenario:
+    spec = entry("mutual-rejection").scenario().spec
+    return compile_scenario(replace(spec, options=replace(spec.options, locks=locks)))
+
+
+def test_two_agents_rejecting_each_other_forever_is_a_livelock_of_per_mutex_locks():
+    """mutual-rejection: each START-MACHINE wins one of PROMISE-M1 and M1, both are rejected,
+    release and reformulate 2 s later, forever: a fair lasso (weak fairness per agent does not
+    force the answers to interleave so that one goal wins both).  Atomic locks: one goal takes
+    both mutexes, and the whole abstract graph has no such lasso."""
+    v = check_liveness(_mutual_rejection("per-mutex"), ("no_livelock",))["no_livelock"]
+    assert v.status == "violated" and v.trace.loop < len(v.trace.states) - 1, v
+    cycle = {st.name for st in v.trace.steps[v.trace.loop:]}
+    assert {"grant_lock", "reject_lock", "release_on_reject", "advance_time"} <= cycle, cycle
+    assert not {"dispatch_goal", "complete_goal"} & cycle, cycle
+    a = check_liveness(_mutual_rejection("atomic"), ("no_livelock",))["no_livelock"]
+    assert a.status == "no counterexample up to depth" and "explored" in a.reason, a
+
+
+def test_the_mutual_rejection_lasso_replays(tmp_path, capsys):
+    trace = tmp_path / "mr.itf.json"
+    assert main(["check", "mutual-rejection", "--property", "no_livelock",
+                 "--trace", str(trace)]) == 1
+    assert "LASSO" in capsys.readouterr().out
+    assert main(["replay", str(trace)]) == 0
+    assert "the lasso closes" in capsys.readouterr().out
