@@ -350,7 +350,8 @@ def test_fuzz_bmc_and_bfs_agree_slow(workdir: Path, argv: list[str]) -> None:
 
 
 def test_verdict_parsing_sees_a_violation(tmp_path: Path) -> None:
-    """The agreement check reads the table: it must see the planted bug at depth 10."""
-    got = verdicts(run_main(["check", "bug-take-delayed-resource", "--depth", "10",
+    """The agreement check reads the table: it must see the planted bug at depth 12 (the
+    per-mutex lock answers take two steps more than depth 10 did)."""
+    got = verdicts(run_main(["check", "bug-take-delayed-resource", "--depth", "12",
                              "--engine", "bfs"], tmp_path).out)
     assert got["resources_held_exclusively"] == "violated" and len(got) == len(PROPERTIES), got
