@@ -38,7 +38,10 @@ PREFIX = (Step("formulate_goals", WALLE, (("goal", START),)), Step("request_lock
 
 @cache
 def scenario(**options: object) -> Scenario:
-    return compile_scenario(mini_spec("clauses", Mini(options=Options(**options))))
+    """The running example with atomic locks: PREFIX takes each goal's locks in one step (the
+    per-mutex answers are cross-checked elsewhere: tests/test_mutual_rejection.py, the
+    stateful and one-step agreement tests)."""
+    return compile_scenario(mini_spec("clauses", Mini(options=Options(**{"locks": "atomic", **options}))))
 
 
 _ENCODINGS: dict[int, Encoding] = {}
@@ -269,7 +272,7 @@ def test_symbolic_clause_fails_alone(case: Case) -> None:
 
 def dni_scenario(semantics: str, **options: object) -> Scenario:
     """The running example with WALL-E's READY promise marked do-not-invalidate."""
-    spec = mini_spec("dni", Mini(options=Options(semantics=semantics, **options)))
+    spec = mini_spec("dni", Mini(options=Options(semantics=semantics, **{"locks": "atomic", **options})))
     start = spec.goal_classes[0]
     promises = tuple(replace(p, dni=True) for p in start.promises)
     classes = (replace(start, promises=promises),) + spec.goal_classes[1:]

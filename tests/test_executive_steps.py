@@ -3,6 +3,7 @@
 that the encoding's successors are the executive's on the same states."""
 from __future__ import annotations
 
+
 from dataclasses import FrozenInstanceError, replace
 
 import pytest
@@ -32,6 +33,9 @@ CONFIGURATIONS = {
 
 
 def scenario(options: Options, **knobs: object) -> Scenario:
+    """The running example with atomic locks (the hand-written step sequences take a goal's
+    locks in one request_locks; per-mutex answers are cross-checked elsewhere)."""
+    options = replace(options, locks="atomic")
     return compile_scenario(mini_spec("steps", Mini(clean_needs_machine=True, options=options,
                                                     **knobs)))
 
@@ -178,7 +182,7 @@ def test_step_label_names_only_agents_that_exist(agent: int, want: str) -> None:
 
 def test_start_action_takes_any_duration_in_its_range() -> None:
     """start-machine may take 3 to 5 s: each is a start_action step, 2 and 6 are not."""
-    spec = mini_spec("durations", Mini())
+    spec = mini_spec("durations", Mini(options=Options(locks="atomic")))
     actions = tuple(replace(a, duration=(3, 5)) if a.name == "start-machine" else a
                     for a in spec.actions)
     scn = compile_scenario(replace(spec, actions=actions))
@@ -321,7 +325,7 @@ def test_next_event_is_a_promise_entering_the_lookahead_window(semantics: str, d
 def test_completed_goal_leaves_its_dni_promise_under_cx(semantics: str, kept: bool) -> None:
     """A do-not-invalidate READY@10 outlives WALL-E's completed START under cx (an orphan until
     it expires), not under paper; the encoding's successors are the executive's."""
-    spec = mini_spec("dni", Mini(options=Options(semantics=semantics)))
+    spec = mini_spec("dni", Mini(options=Options(semantics=semantics, locks="atomic")))
     start = spec.goal_classes[0]
     dni = replace(start, promises=tuple(replace(p, dni=True) for p in start.promises))
     scn = compile_scenario(replace(spec, goal_classes=(dni,) + spec.goal_classes[1:]))
