@@ -11,10 +11,10 @@ import argparse
 import statistics
 import time
 
-from promisecheck.scenarios.catalogue import entry
-from promisecheck.scenarios.xenonite import xenonite
 from promisecheck.proofs.bmc import SOLVERS, bmc
 from promisecheck.properties.claims import PROPERTIES
+from promisecheck.scenarios.catalogue import entry
+from promisecheck.scenarios.xenonite import xenonite
 
 
 def cases(xdepth: int) -> list[tuple[str, object, int]]:
@@ -42,8 +42,8 @@ def main() -> None:
             med[s] = statistics.median(times)
             statuses = sorted({v.status for v in verdicts.values()})
         ratios = "  ".join(f"{s}: {med[s] / med[solvers[0]]:.2f}" for s in solvers[1:])
-        print(f"{name:<32}" + "".join(f"{med[s]:>17.2f}s" for s in solvers) + f"   {ratios}  ({', '.join(statuses)})",
-              flush=True)
+        cells = "".join(f"{med[s]:>17.2f}s" for s in solvers)
+        print(f"{name:<32}{cells}   {ratios}  ({', '.join(statuses)})", flush=True)
 
 
 if __name__ == "__main__":

@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from promisecheck.properties.claims import PROPERTIES
 from promisecheck.proofs.unbounded import prove
+from promisecheck.properties.claims import PROPERTIES
 from promisecheck.scenarios.catalogue import entry
 from promisecheck.scenarios.xenonite import xenonite
 

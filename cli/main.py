@@ -277,7 +277,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         _print_json(args, scn, props, verdicts, certs)
     else:
         print(f"\n{scn.name}  (engine {args.engine}, semantics {scn.options.semantics}, pending "
-              f"timeout {scn.options.pending_timeout if scn.options.pending_timeout is not None else 'none'})")
+              f"timeout {_timeout_text(scn)})")
         for p in props:
             print(f"  {p:<28} {verdicts[p].describe()}")
         for p, path in certs.items():
@@ -306,6 +306,11 @@ def _run_liveness(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...
           file=sys.stderr, flush=True)
     limit = DEFAULT_MAX_STATES if args.max_states is None else args.max_states
     return check_liveness(scn, props, max_states=limit, budget=args.budget)
+
+
+def _timeout_text(scn: Scenario) -> str:
+    t = scn.options.pending_timeout
+    return "none" if t is None else str(t)
 
 
 def _write_certificates(args: argparse.Namespace, scn: Scenario, verdicts: dict) -> dict[str, str]:
@@ -378,7 +383,8 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
         from promisecheck.proofs.explicit import check_explicit
 
         def states(pr) -> None:
-            print(f"depth {pr.depth:>3}  {pr.seconds:7.1f} s  {pr.states} states", file=sys.stderr, flush=True)
+            print(f"depth {pr.depth:>3}  {pr.seconds:7.1f} s  {pr.states} states", file=sys.stderr,
+                  flush=True)
         limit = DEFAULT_MAX_STATES if args.max_states is None else args.max_states
         found = check_explicit(scn, props, args.depth, budget=args.budget, progress=states,
                                max_states=limit)

@@ -14,7 +14,19 @@ from typing import Callable, Hashable, Iterable, Mapping, Sequence
 import z3
 
 from promisecheck.model.formula import (
-    SEMANTICS, Atom, GAnd, GAtom, GEq, GExists, GForall, GNode, GNot, GOr, Semantics, cx_root)
+    SEMANTICS,
+    Atom,
+    GAnd,
+    GAtom,
+    GEq,
+    GExists,
+    GForall,
+    GNode,
+    GNot,
+    GOr,
+    Semantics,
+    cx_root,
+)
 
 Goals = Mapping[Hashable, z3.BoolRef]
 

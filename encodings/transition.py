@@ -14,10 +14,17 @@ from typing import Callable, Iterator, Mapping
 
 import z3
 
-from promisecheck.encodings.formula_z3 import ZPromise, z3_all as _and, z3_any as _or
-from promisecheck.encodings.formula_z3 import z3_formulable, z3_promised_times
+from promisecheck.encodings.formula_z3 import ZPromise, z3_formulable, z3_promised_times
+from promisecheck.encodings.formula_z3 import z3_all as _and
+from promisecheck.encodings.formula_z3 import z3_any as _or
 from promisecheck.encodings.layout import (
-    MONITOR_PREFIX, Layout, StateVars, Unsupported, Writes, encode_state, horizon_for_depth,
+    MONITOR_PREFIX,
+    Layout,
+    StateVars,
+    Unsupported,
+    Writes,
+    encode_state,
+    horizon_for_depth,
     state_equals,
 )
 from promisecheck.model.executive import initial_state
@@ -453,7 +460,8 @@ class Encoding:
         """The row's guard at the selector's argument."""
         if kind.arg in ("goal", "resource"):
             field = getattr(sel, ARG_FIELD[kind.arg])
-            return _or(z3.And(field == i, self._guard_ticked(v, kind, a, x)) for x, i in self._choices(kind, a))
+            return _or(z3.And(field == i, self._guard_ticked(v, kind, a, x))
+                       for x, i in self._choices(kind, a))
         if kind.arg == "duration":
             return self.guard_of(v, kind, a, sel.dur)
         return self.guard_of(v, kind, a)

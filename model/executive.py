@@ -13,13 +13,23 @@ from typing import Callable, Iterable, Iterator
 from promisecheck.model.errors import IllegalStep
 from promisecheck.model.formula import Atom, Promised, PromiseView, formulable, holds, promised_times
 from promisecheck.model.scenario import (
-    ActionInstance, Scenario, Slot, promise_token,
+    ActionInstance,
+    Scenario,
+    Slot,
+    promise_token,
 )
 from promisecheck.model.state import (
-    AgentState, Goal, GoalRef, Mode, Outcome, Phase, Promise, State, Step,
+    AgentState,
+    Goal,
+    GoalRef,
+    Mode,
+    Outcome,
+    Phase,
+    Promise,
+    State,
+    Step,
 )
 from promisecheck.model.steps import BY_NAME, PROGRESS_STEPS, STEPS, StepKind
-
 
 # --------------------------------------------------------------------------------------------
 # Views: facts and promises as an agent sees them

@@ -13,8 +13,17 @@ from typing import Literal, Mapping, Sequence
 
 from promisecheck.model.errors import InputError
 from promisecheck.model.formula import (
-    Atom, GNode, GAnd, GAtom, Formula, And, ground, holds, parse_formula, atoms as gatoms,
+    And,
+    Atom,
+    Formula,
+    GAnd,
+    GAtom,
+    GNode,
+    ground,
+    holds,
+    parse_formula,
 )
+from promisecheck.model.formula import atoms as gatoms
 
 SemanticsName = Literal["cx", "paper"]
 LockProtocol = Literal["per-mutex", "atomic"]

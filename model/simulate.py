@@ -8,7 +8,12 @@ from enum import StrEnum
 from typing import Callable, Iterator
 
 from promisecheck.model.executive import (
-    apply_step, enabled_steps, goal_ref, initial_state, is_deadlocked, promises,
+    apply_step,
+    enabled_steps,
+    goal_ref,
+    initial_state,
+    is_deadlocked,
+    promises,
 )
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import GoalRef, Mode, Outcome, State, Step

@@ -16,9 +16,10 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import z3
+
+from promisecheck.encodings.layout import horizon_for_depth
 from promisecheck.model.errors import PromisecheckError
 from promisecheck.model.scenario import Scenario
-from promisecheck.encodings.layout import horizon_for_depth
 from promisecheck.proofs.system import ScenarioSystem, SymbolicSystem
 from promisecheck.proofs.verdict import (
     HOLDS_TO_DEPTH,

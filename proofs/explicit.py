@@ -31,10 +31,12 @@ from typing import Callable, Iterator
 
 import networkx as nx
 import z3
+
 from promisecheck.encodings.layout import (
     Unsupported,
     decode_state,
     encode_state,
+    horizon_for_depth,
     model_values,
     state_equals,
 )
@@ -42,7 +44,6 @@ from promisecheck.encodings.transition import Encoding
 from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State, Step
-from promisecheck.encodings.layout import horizon_for_depth
 from promisecheck.proofs.system import ExplicitSystem, ScenarioSystem, bad_or_false
 from promisecheck.proofs.verdict import (
     HOLDS_TO_DEPTH,
@@ -124,7 +125,8 @@ def explore(scn: Scenario, depth: int, *, max_states: int = DEFAULT_MAX_STATES,
             budget: float | None = None, progress: Callable[[BfsProgress], None] | None = None
             ) -> Exploration:
     """`explore_system` on the scenario's executive."""
-    return explore_system(ScenarioSystem(scn, horizon_for_depth(scn, depth)), depth, max_states=max_states, budget=budget,
+    return explore_system(ScenarioSystem(scn, horizon_for_depth(scn, depth)), depth,
+                          max_states=max_states, budget=budget,
                           progress=progress)
 
 
@@ -435,6 +437,7 @@ def bmc_reachable_counts(scn: Scenario, depth: int, *, max_states: int = 5_000) 
     return counts
 
 
-__all__ = ["explore", "explore_system", "check_explicit", "check_explicit_system", "verdicts_of", "Violation", "first_violation", "certify_closed", "bmc_reachable_levels",
+__all__ = ["explore", "explore_system", "check_explicit", "check_explicit_system", "verdicts_of",
+           "Violation", "first_violation", "certify_closed", "bmc_reachable_levels",
            "bmc_reachable_counts", "Exploration", "BfsProgress", "StateLimitExceeded",
            "EXPLORED_TO_DEPTH", "EXHAUSTED", "STATE_LIMIT", "TIME_BUDGET", "STOPPED_BY_INTERRUPT"]

@@ -25,7 +25,12 @@ from promisecheck.model.executive import apply_step, enabled_steps, initial_stat
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State, Step
 from promisecheck.proofs.verdict import (
-    HOLDS_TO_DEPTH, UNKNOWN, VIOLATED, Counterexample, Progress, Verdict,
+    HOLDS_TO_DEPTH,
+    UNKNOWN,
+    VIOLATED,
+    Counterexample,
+    Progress,
+    Verdict,
 )
 from promisecheck.properties.liveness import LIVENESS, LivenessClaim
 

@@ -14,7 +14,8 @@ from typing import Callable
 
 import z3
 
-from promisecheck.encodings.formula_z3 import z3_all as _and, z3_any as _or
+from promisecheck.encodings.formula_z3 import z3_all as _and
+from promisecheck.encodings.formula_z3 import z3_any as _or
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model.state import Mode, Outcome, Phase
 from promisecheck.proofs.certificate import UnboundedSystem, shift
@@ -43,7 +44,8 @@ def type_invariant(enc: Encoding) -> list[Lemma]:
         idle = z3.Or([v.phase[a] == int(ph) for ph in (Phase.FORMULATING, Phase.RETRYING, Phase.CYCLE_WAIT)])
         out.append((f"{who} has no goal while formulating, retrying or waiting",
                     z3.Implies(idle, z3.Not(v.has_goal[a]))))
-        out.append((f"{who} has a goal while ACTIVE", z3.Implies(v.phase[a] == int(Phase.ACTIVE), v.has_goal[a])))
+        out.append((f"{who} has a goal while ACTIVE",
+                    z3.Implies(v.phase[a] == int(Phase.ACTIVE), v.has_goal[a])))
         out.append((f"{who} has no goal once the mission ended", z3.Implies(v.ended, z3.Not(v.has_goal[a]))))
         out.append((f"{who}'s acquired resources are required",
                     _and(z3.Implies(v.acq[a][r], v.req[a][r]) for r in v.acq[a])))

@@ -20,7 +20,6 @@ from promisecheck.proofs.certificate import Certificate, invariant_smt2, read_in
 from promisecheck.proofs.system import ScenarioSystem
 from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, PROVED, UNKNOWN, VIOLATED, Progress, Verdict
 
-
 GRACE_S = 10.0
 """How long past the budget the portfolio waits for an engine's last answer."""
 

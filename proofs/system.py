@@ -17,6 +17,7 @@ from __future__ import annotations
 from typing import Any, Callable, Hashable, Protocol, Sequence
 
 import z3
+
 from promisecheck.encodings.formula_z3 import z3_any
 from promisecheck.encodings.layout import (
     decode_state,

@@ -23,7 +23,11 @@ from promisecheck.encodings.formula_z3 import z3_all as _and
 from promisecheck.model.scenario import Scenario
 from promisecheck.proofs.bmc import bmc_system
 from promisecheck.proofs.certificate import (
-    Certificate, UnboundedSystem, check_certificate, distinct_states, shift,
+    Certificate,
+    UnboundedSystem,
+    check_certificate,
+    distinct_states,
+    shift,
 )
 from promisecheck.proofs.lemmas import Lemma, candidates, houdini
 from promisecheck.proofs.system import ScenarioSystem

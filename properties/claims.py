@@ -12,10 +12,17 @@ from typing import Callable
 import networkx as nx
 import z3
 
-from promisecheck.encodings.formula_z3 import z3_all as _and, z3_any as _or
+from promisecheck.encodings.formula_z3 import z3_all as _and
+from promisecheck.encodings.formula_z3 import z3_any as _or
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model.executive import (
-    goal_promises, goal_ref, is_deadlocked, next_action, promise_stands, promises, view,
+    goal_promises,
+    goal_ref,
+    is_deadlocked,
+    next_action,
+    promise_stands,
+    promises,
+    view,
 )
 from promisecheck.model.formula import holds
 from promisecheck.model.scenario import Scenario
@@ -92,7 +99,8 @@ def _edge(enc: Encoding, v, a: int, b: int) -> z3.BoolRef:
                         v.gfat[b] == v.from_fat[a][b])
     if a == b:
         return z3.BoolVal(False)
-    waiting = z3.And(v.has_goal[a], _or([v.gmode[a] == int(Mode.COMMITTED), v.gmode[a] == int(Mode.DISPATCHED)]),
+    undecided = _or([v.gmode[a] == int(Mode.COMMITTED), v.gmode[a] == int(Mode.DISPATCHED)])
+    waiting = z3.And(v.has_goal[a], undecided,
                      v.has_goal[b],
                      _or(z3.And(v.req[a][r], z3.Not(v.acq[a][r]), v.acq[b][r]) for r in enc.scn.resources))
     return z3.Or(formulated, waiting)
@@ -400,10 +408,12 @@ CLAIMS: dict[str, list[Claim]] = {
     "timeout_soundness": [_state_claim("timeout_soundness", timeout_state_concrete, timeout_state_symbolic),
                           Claim("timeout_soundness", "step", timeout_step_concrete.__doc__ or "",
                                 timeout_step_concrete, timeout_step_symbolic)],
-    "resources_held_exclusively": [_state_claim("resources_held_exclusively", exclusive_concrete, exclusive_symbolic)],
+    "resources_held_exclusively": [_state_claim("resources_held_exclusively", exclusive_concrete,
+                                                exclusive_symbolic)],
     "lifecycle_legal": [Claim("lifecycle_legal", "step", lifecycle_concrete.__doc__ or "",
                               lifecycle_concrete, lifecycle_symbolic)],
-    "promises_kept": [Claim("promises_kept", "step", kept_concrete.__doc__ or "", kept_concrete, kept_symbolic)],
+    "promises_kept": [Claim("promises_kept", "step", kept_concrete.__doc__ or "", kept_concrete,
+                            kept_symbolic)],
     "promises_achieved": [Claim("promises_achieved", "step", achieved_concrete.__doc__ or "",
                                 achieved_concrete, achieved_symbolic)],
 }

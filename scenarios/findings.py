@@ -39,7 +39,8 @@ class Finding:
 
     def scenario(self) -> Scenario:
         spec = xenonite_spec(self.configuration, self.robots, self.containers)
-        agents = tuple(dataclasses.replace(a, may_stall=i in self.may_stall) for i, a in enumerate(spec.agents))
+        agents = tuple(dataclasses.replace(a, may_stall=i in self.may_stall)
+                       for i, a in enumerate(spec.agents))
         options = dataclasses.replace(spec.options, pending_timeout=self.pending_timeout)
         return compile_scenario(dataclasses.replace(spec, agents=agents, options=options))
 

@@ -18,14 +18,25 @@ import itertools
 from dataclasses import dataclass, replace
 from typing import Iterator, Sequence
 
-from hypothesis import note, strategies as st
+from hypothesis import note
+from hypothesis import strategies as st
 from hypothesis.strategies import DrawFn, SearchStrategy
 
 from promisecheck.model.executive import initial_state, successors
 from promisecheck.model.formula import Atom, ground, holds, parse_formula
 from promisecheck.model.scenario import (
-    ActionSpec, AgentSpec, ConditionSpec, EffectSpec, GoalClassSpec, Options, PlanSpec,
-    PredicateSpec, PromiseSpec, Scenario, ScenarioSpec, compile_scenario,
+    ActionSpec,
+    AgentSpec,
+    ConditionSpec,
+    EffectSpec,
+    GoalClassSpec,
+    Options,
+    PlanSpec,
+    PredicateSpec,
+    PromiseSpec,
+    Scenario,
+    ScenarioSpec,
+    compile_scenario,
 )
 from promisecheck.model.state import State, Step
 

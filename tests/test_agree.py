@@ -7,18 +7,16 @@ encoding.  Hypothesis drives the random walks that pick the states.
 """
 from __future__ import annotations
 
-import random
-
-import pytest
 import z3
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from promisecheck.testing.agree import z3_successors
 from promisecheck.encodings.layout import decode_state, encode_state, state_equals
 from promisecheck.encodings.transition import Encoding
-from promisecheck.scenarios.catalogue import CATALOGUE, entry
-from promisecheck.model.executive import initial_state, successors
+from promisecheck.model.executive import successors
 from promisecheck.model.simulate import simulate
+from promisecheck.scenarios.catalogue import CATALOGUE, entry
+from promisecheck.testing.agree import z3_successors
 
 SMALL = [e.name for e in CATALOGUE]
 _ENC: dict[str, Encoding] = {}
@@ -60,7 +58,8 @@ def test_simulated_runs_are_paths_of_the_encoding(name: str, seed: int) -> None:
     solver = z3.Solver()
     solver.add(enc.init(enc.sv(0)))
     for i, (step, s2) in enumerate(zip(run.steps, run.states[1:])):
-        solver.add(enc.transition(i), enc.step_equals(i, step), state_equals(enc.sv(i + 1), encode_state(enc.lay, s2)))
+        solver.add(enc.transition(i), enc.step_equals(i, step),
+                   state_equals(enc.sv(i + 1), encode_state(enc.lay, s2)))
     assert solver.check() == z3.sat, (name, seed, len(run.steps))
 
 

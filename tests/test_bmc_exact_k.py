@@ -5,10 +5,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from promisecheck.scenarios.catalogue import Mini, mini_spec
 from promisecheck.model.scenario import compile_scenario
 from promisecheck.proofs.bmc import bmc
 from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, VIOLATED
+from promisecheck.scenarios.catalogue import Mini, mini_spec
 
 
 def test_deadlock_at_depth_zero_is_found_at_depth_zero() -> None:

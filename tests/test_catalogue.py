@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from promisecheck.scenarios.catalogue import CATALOGUE, Entry
-from promisecheck.properties.claims import PROPERTIES, check_run
 from promisecheck.proofs.bmc import bmc
 from promisecheck.proofs.trace import replay
 from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, VIOLATED
+from promisecheck.properties.claims import PROPERTIES, check_run
+from promisecheck.scenarios.catalogue import CATALOGUE, Entry
 
 
 def _params():

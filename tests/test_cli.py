@@ -12,6 +12,7 @@ import warnings
 from pathlib import Path
 
 import pytest
+
 from promisecheck.model.errors import InputError
 from promisecheck.model.formula import ground, ground_size, parse_formula
 from promisecheck.model.simulate import RunStatus, simulate

@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
 from promisecheck.proofs.bmc import SOLVERS
 from promisecheck.properties.claims import PROPERTIES
 from promisecheck.scenarios.findings import FINDINGS

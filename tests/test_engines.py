@@ -13,6 +13,7 @@ from typing import Sequence
 
 import pytest
 import z3
+
 from promisecheck.proofs.bmc import bmc_system
 from promisecheck.proofs.explicit import check_explicit_system
 from promisecheck.proofs.verdict import (

@@ -7,11 +7,11 @@ import sys
 
 import pytest
 
-from promisecheck.scenarios.catalogue import entry
 from promisecheck.model.errors import IllegalStep, InputError
-from promisecheck.model.executive import apply_step, enabled_steps, initial_state
+from promisecheck.model.executive import apply_step, initial_state
 from promisecheck.model.simulate import goal_intervals, simulate
 from promisecheck.model.state import Step
+from promisecheck.scenarios.catalogue import entry
 from promisecheck.scenarios.xenonite import xenonite
 
 

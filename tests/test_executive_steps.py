@@ -3,7 +3,6 @@
 that the encoding's successors are the executive's on the same states."""
 from __future__ import annotations
 
-
 from dataclasses import FrozenInstanceError, replace
 
 import pytest
@@ -11,7 +10,14 @@ import pytest
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model.errors import IllegalStep
 from promisecheck.model.executive import (
-    apply_step, enabled_steps, initial_state, is_enabled, next_event, promises, successors)
+    apply_step,
+    enabled_steps,
+    initial_state,
+    is_enabled,
+    next_event,
+    promises,
+    successors,
+)
 from promisecheck.model.scenario import Options, Scenario, compile_scenario
 from promisecheck.model.state import GoalRef, Mode, Outcome, Phase, Promise, State, Step
 from promisecheck.scenarios.catalogue import Mini, mini_spec

@@ -9,18 +9,28 @@ from dataclasses import replace
 
 import pytest
 
-from promisecheck.scenarios.catalogue import CATALOGUE, Mini, entry, mini_spec
 from promisecheck.model.scenario import Scenario, compile_scenario
 from promisecheck.model.state import Step
-from promisecheck.properties.claims import PROPERTIES, check_run
 from promisecheck.proofs.bmc import bmc
 from promisecheck.proofs.explicit import (
-    EXHAUSTED, EXPLORED_TO_DEPTH, STATE_LIMIT, TIME_BUDGET, BfsProgress, StateLimitExceeded,
-    bmc_reachable_counts, bmc_reachable_levels, certify_closed, check_explicit, explore,
-    first_violation, verdicts_of,
+    EXHAUSTED,
+    EXPLORED_TO_DEPTH,
+    STATE_LIMIT,
+    TIME_BUDGET,
+    BfsProgress,
+    StateLimitExceeded,
+    bmc_reachable_counts,
+    bmc_reachable_levels,
+    certify_closed,
+    check_explicit,
+    explore,
+    first_violation,
+    verdicts_of,
 )
 from promisecheck.proofs.trace import replay
 from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, PROVED, UNKNOWN, VIOLATED
+from promisecheck.properties.claims import PROPERTIES, check_run
+from promisecheck.scenarios.catalogue import CATALOGUE, Mini, entry, mini_spec
 
 COUNT_ENTRIES = ("scenario1", "scenario3", "bug-take-delayed-resource",
                  "bug-promises-at-formulation", "scenario4")

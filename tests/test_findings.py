@@ -7,9 +7,9 @@ import z3
 
 from promisecheck.encodings.layout import encode_state, state_equals
 from promisecheck.encodings.transition import Encoding
-from promisecheck.scenarios.findings import FINDINGS, finding
 from promisecheck.proofs.trace import replay
 from promisecheck.properties.claims import CLAIMS
+from promisecheck.scenarios.findings import FINDINGS, finding
 
 _ENC: dict[tuple, Encoding] = {}
 

@@ -8,12 +8,40 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from promisecheck.cli.formula import answer, answer_text, load_json
 from promisecheck.model.errors import InputError
 from promisecheck.model.formula import (
-    And, CxTracker, Equals, Exists, Forall, GAnd, GAtom, GEq, GExists, GForall, GNode, GNot, GOr,
-    Imply, Not, Or, Pred, Promised, PromiseView, atoms, check_predicates, formulable,
-    free_variables, ground, holds, make_atom, parse_formula, promised_times, substitute, to_pddl)
-from promisecheck.cli.formula import answer, answer_text, load_json
+    And,
+    CxTracker,
+    Equals,
+    Exists,
+    Forall,
+    GAnd,
+    GAtom,
+    GEq,
+    GExists,
+    GForall,
+    GNode,
+    GNot,
+    GOr,
+    Imply,
+    Not,
+    Or,
+    Pred,
+    Promised,
+    PromiseView,
+    atoms,
+    check_predicates,
+    formulable,
+    free_variables,
+    ground,
+    holds,
+    make_atom,
+    parse_formula,
+    promised_times,
+    substitute,
+    to_pddl,
+)
 
 NOW = 1000
 AGENT = "WALL-E"

@@ -4,11 +4,18 @@ the From side, and the windows of the lookahead test."""
 from __future__ import annotations
 
 import pytest
+from test_formula import NOW, P, fact, promise
 
 from promisecheck.model.errors import InputError
 from promisecheck.model.formula import (
-    CxTracker, Promised, check_predicates, formulable, free_variables, ground, parse_formula)
-from test_formula import NOW, P, fact, promise
+    CxTracker,
+    Promised,
+    check_predicates,
+    formulable,
+    free_variables,
+    ground,
+    parse_formula,
+)
 
 
 def _track(formula: str, steps: list[tuple[tuple[str, ...], tuple[str, ...]]]) -> list[Promised]:

@@ -7,15 +7,32 @@ import pytest
 import z3
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
-
-from promisecheck.encodings.formula_z3 import (
-    OptTime, ZPromise, ZPromised, z3_formulable, z3_promised_times)
-from promisecheck.model.formula import (
-    Atom, GAnd, GAtom, GNode, GNot, Promised, formulable, make_atom,
-    promised_times)
 from test_formula import (
-    ATOMS, GOALS, LATE_AND, LATE_OR, NOW, P_A, STATIC_CASES, Case, active_views, ground_formulas,
-    worlds)
+    ATOMS,
+    GOALS,
+    LATE_AND,
+    LATE_OR,
+    NOW,
+    P_A,
+    STATIC_CASES,
+    Case,
+    active_views,
+    ground_formulas,
+    worlds,
+)
+
+from promisecheck.encodings.formula_z3 import OptTime, ZPromise, ZPromised, z3_formulable, z3_promised_times
+from promisecheck.model.formula import (
+    Atom,
+    GAnd,
+    GAtom,
+    GNode,
+    GNot,
+    Promised,
+    formulable,
+    make_atom,
+    promised_times,
+)
 
 LATE = ((LATE_OR, (frozenset(), 1, [(P_A, False, 0, True)])),
         (LATE_AND, (frozenset({P_A}), 1, [(P_A, True, 0, True)])))

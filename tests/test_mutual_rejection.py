@@ -1,8 +1,8 @@
 """The mutual-rejection catalogue entry: with per-mutex locks two robots that each win one of
 PROMISE-M1 and M1 are both rejected, release, and may do the same again.  A breadth-first
 search over the executive finds a trace in which no StartMachine is dispatched up to
-t = 2·ROUNDS (every round a mutual rejection); the trace replays on the executive and every one of the encoding's
-transitions agrees.  With atomic locks the same search finds none: one goal takes both.
+t = 2·ROUNDS (every round a mutual rejection); the trace replays on the executive and every
+one of the encoding's transitions agrees.  With atomic locks the same search finds none: one goal takes both.
 
 A livelock *forever* is a liveness property (later issue): this is a finite witness only.
 """

@@ -9,12 +9,21 @@ import pytest
 
 from promisecheck.model.errors import InputError
 from promisecheck.model.executive import initial_state, view
-from promisecheck.planning.pddl import (
-    constants, domain_pddl, names_of, number, objective, problem_pddl, promise_literals,
-    read_pddl, reader_renames, rename_objects, up_problem,
-)
 from promisecheck.model.formula import to_pddl
 from promisecheck.model.state import GoalRef, Promise, State
+from promisecheck.planning.pddl import (
+    constants,
+    domain_pddl,
+    names_of,
+    number,
+    objective,
+    problem_pddl,
+    promise_literals,
+    read_pddl,
+    reader_renames,
+    rename_objects,
+    up_problem,
+)
 from promisecheck.scenarios.xenonite import xenonite
 
 
@@ -172,6 +181,7 @@ def test_up_problem_agrees_with_the_text(scn):
 
 def test_cached_domain_parse_equals_a_fresh_parse(scn):
     from unified_planning.io import PDDLReader
+
     from promisecheck.planning.pddl import planning_environment
     s = initial_state(scn)
     d, r = domain_pddl(scn), reader_renames(scn)

@@ -10,24 +10,39 @@ import pytest
 
 from promisecheck.model.errors import InputError
 from promisecheck.model.executive import (
-    apply_step, choose_plan, goal_ref, initial_state, view, visible_promises,
+    apply_step,
+    choose_plan,
+    goal_ref,
+    initial_state,
+    view,
+    visible_promises,
 )
 from promisecheck.model.formula import ground, holds
-from promisecheck.planning.pddl import domain_pddl, objective, problem_pddl, reader_renames
-from promisecheck.planning.expander import make_expander, write_pddl
-from promisecheck.planning.results import PLANNER_NAMES, PlanningError, TimedStep
-from promisecheck.planning.results import ValidatorVerdict as Verdict
-from promisecheck.planning.solve import (
-    plan_goal, plan_result, sequential_schedule, solve_pddl, validate_goal_plan,
-)
-from promisecheck.planning.validate import combine, validate_plan
-from promisecheck.planning.worker import PlannerProcess
 from promisecheck.model.scenario import (
-    ActionSpec, AgentSpec, ConditionSpec, EffectSpec, GoalClassSpec, PlanSpec, ScenarioSpec,
+    ActionSpec,
+    AgentSpec,
+    ConditionSpec,
+    EffectSpec,
+    GoalClassSpec,
+    PlanSpec,
+    ScenarioSpec,
     compile_scenario,
 )
 from promisecheck.model.simulate import goal_intervals, simulate
 from promisecheck.model.state import GoalRef, Promise
+from promisecheck.planning.expander import make_expander, write_pddl
+from promisecheck.planning.pddl import domain_pddl, objective, problem_pddl, reader_renames
+from promisecheck.planning.results import PLANNER_NAMES, PlanningError, TimedStep
+from promisecheck.planning.results import ValidatorVerdict as Verdict
+from promisecheck.planning.solve import (
+    plan_goal,
+    plan_result,
+    sequential_schedule,
+    solve_pddl,
+    validate_goal_plan,
+)
+from promisecheck.planning.validate import combine, validate_plan
+from promisecheck.planning.worker import PlannerProcess
 from promisecheck.scenarios.xenonite import xenonite
 
 FAMILIES = ("FILL-CONTAINER", "DELIVER", "CLEAN-MACHINE", "DELIVER-XENONITE")
@@ -410,6 +425,7 @@ def test_planning_summary_counts_planner_calls_only() -> None:
 
 def test_cli_simulate_with_planner_reports_planning_time(capsys) -> None:
     import json
+
     from promisecheck.cli.main import main
     assert main(["simulate", "scenario1", "--planner", "kairos", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

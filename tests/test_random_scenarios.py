@@ -15,24 +15,34 @@ from typing import Iterator
 
 import pytest
 import z3
-from hypothesis import HealthCheck, Phase, find, given, note, settings, strategies as st
+from hypothesis import HealthCheck, Phase, find, given, note, settings
+from hypothesis import strategies as st
 
-from promisecheck.testing.agree import z3_successors
 from promisecheck.encodings.layout import encode_state, state_equals
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model.executive import apply_step, initial_state, successors
-from promisecheck.model.steps import STEP_NAMES
 from promisecheck.model.scenario import (
-    ActionSpec, AgentSpec, EffectSpec, GoalClassSpec, Options, PlanSpec, PredicateSpec, PromiseSpec,
-    Scenario, ScenarioSpec, compile_scenario,
+    ActionSpec,
+    AgentSpec,
+    EffectSpec,
+    GoalClassSpec,
+    Options,
+    PlanSpec,
+    PredicateSpec,
+    PromiseSpec,
+    Scenario,
+    ScenarioSpec,
+    compile_scenario,
 )
 from promisecheck.model.simulate import Run, simulate
 from promisecheck.model.state import State, Step
-from promisecheck.testing.strategies import Reached, describe_spec, reachable_states, scenarios
-from promisecheck.properties.claims import CLAIMS, PROPERTIES, check_run
+from promisecheck.model.steps import STEP_NAMES
 from promisecheck.proofs.bmc import bmc
 from promisecheck.proofs.trace import replay
 from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, VIOLATED
+from promisecheck.properties.claims import CLAIMS, PROPERTIES, check_run
+from promisecheck.testing.agree import z3_successors
+from promisecheck.testing.strategies import Reached, describe_spec, reachable_states, scenarios
 
 SMALL = dict(max_goal_classes=3)
 """Default-profile scenario sizes: up to 3 agents, 4 resources, 3 goal classes."""

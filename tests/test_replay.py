@@ -16,6 +16,7 @@ from typing import Any, Callable
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
 from promisecheck.cli.main import main
 
 OK, REJECTED, BAD_INPUT = 0, 4, 3

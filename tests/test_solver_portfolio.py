@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pytest
 
-
 from promisecheck.encodings.layout import horizon_for_depth
 from promisecheck.proofs.bmc import bmc
 from promisecheck.proofs.solvers import (

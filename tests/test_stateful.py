@@ -21,24 +21,35 @@ from typing import Iterator
 
 import pytest
 import z3
-from hypothesis import HealthCheck, settings, strategies as st
+from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
 from hypothesis.stateful import (
-    RuleBasedStateMachine, initialize, invariant, precondition, rule, run_state_machine_as_test,
+    RuleBasedStateMachine,
+    initialize,
+    invariant,
+    precondition,
+    rule,
+    run_state_machine_as_test,
 )
 
-from promisecheck.testing.agree import z3_successors
 from promisecheck.encodings.layout import encode_state, state_equals
 from promisecheck.encodings.transition import Encoding
-from promisecheck.scenarios.catalogue import CATALOGUE, Entry
 from promisecheck.model.executive import (
-    GUARDS, apply_step, enabled_steps, initial_state, next_event, successors,
+    GUARDS,
+    apply_step,
+    enabled_steps,
+    initial_state,
+    next_event,
+    successors,
 )
-from promisecheck.model.steps import BY_NAME, STEP_NAMES
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State, Step
-from promisecheck.testing.strategies import scenarios
-from promisecheck.properties.claims import CLAIMS, PROPERTIES, Claim
+from promisecheck.model.steps import BY_NAME, STEP_NAMES
 from promisecheck.proofs.trace import format_trace
+from promisecheck.properties.claims import CLAIMS, PROPERTIES, Claim
+from promisecheck.scenarios.catalogue import CATALOGUE, Entry
+from promisecheck.testing.agree import z3_successors
+from promisecheck.testing.strategies import scenarios
 
 ClaimKey = tuple[str, str]
 """(property, kind): timeout_soundness has a state claim and a step claim."""

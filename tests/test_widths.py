@@ -8,7 +8,12 @@ from dataclasses import replace
 import pytest
 
 from promisecheck.encodings.layout import (
-    Layout, Unsupported, encode_state, horizon_for_depth, max_jump, widths_for,
+    Layout,
+    Unsupported,
+    encode_state,
+    horizon_for_depth,
+    max_jump,
+    widths_for,
 )
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model.executive import initial_state

@@ -21,16 +21,16 @@ import z3
 from hypothesis import HealthCheck, find, settings
 from hypothesis import strategies as st
 from hypothesis.errors import NoSuchExample
+from test_formula import GOALS, NOW, STATIC_CASES, active_views, ground_formulas, worlds
+from test_formula_z3 import py_view, z3_view
 
 from promisecheck.encodings import formula_z3, layout, transition
-from promisecheck.testing import agree
 from promisecheck.model import executive, formula, simulate
-from promisecheck.scenarios.catalogue import Mini, entry, mini_spec
 from promisecheck.model.formula import GNode
 from promisecheck.model.scenario import Options, Scenario, compile_scenario
 from promisecheck.proofs import bmc
-from test_formula import GOALS, NOW, STATIC_CASES, active_views, ground_formulas, worlds
-from test_formula_z3 import py_view, z3_view
+from promisecheck.scenarios.catalogue import Mini, entry, mini_spec
+from promisecheck.testing import agree
 
 WIDTH = 12
 """Bit width of times in the formula agreement (as in tests/test_formula_z3.py)."""

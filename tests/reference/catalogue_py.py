@@ -4,13 +4,23 @@ the knobs filled_offset, start_then_move and end, the seventh property, the chan
 and the three new entries."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from promisecheck.model.errors import InputError
 from promisecheck.model.scenario import (
-    ActionSpec, AgentSpec, ConditionSpec as C, EffectSpec, GoalClassSpec, Options, PlanSpec,
-    PredicateSpec, PromiseSpec, Scenario, ScenarioSpec, compile_scenario,
+    ActionSpec,
+    AgentSpec,
+    EffectSpec,
+    GoalClassSpec,
+    Options,
+    PlanSpec,
+    PredicateSpec,
+    PromiseSpec,
+    Scenario,
+    ScenarioSpec,
+    compile_scenario,
 )
+from promisecheck.model.scenario import ConditionSpec as C
 
 ALL = ("deadlock_freedom", "promise_graph_acyclic", "timeout_soundness",
        "resources_held_exclusively", "lifecycle_legal", "promises_kept", "promises_achieved")

@@ -8,9 +8,19 @@ from typing import Literal
 
 from promisecheck.model.errors import InputError
 from promisecheck.model.scenario import (
-    ActionSpec, AgentSpec, ConditionSpec as C, EffectSpec, GoalClassSpec, Options, PlanSpec,
-    PredicateSpec, PromiseSpec, Scenario, ScenarioSpec, compile_scenario,
+    ActionSpec,
+    AgentSpec,
+    EffectSpec,
+    GoalClassSpec,
+    Options,
+    PlanSpec,
+    PredicateSpec,
+    PromiseSpec,
+    Scenario,
+    ScenarioSpec,
+    compile_scenario,
 )
+from promisecheck.model.scenario import ConditionSpec as C
 
 Configuration = Literal["apr2022", "dec2021"]
 CONFIGURATIONS: tuple[str, ...] = ("apr2022", "dec2021")
