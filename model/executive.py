@@ -36,7 +36,7 @@ from promisecheck.model.steps import BY_NAME, PROGRESS_STEPS, STEPS, StepKind
 # --------------------------------------------------------------------------------------------
 
 def initial_state(scn: Scenario) -> State:
-    """Every agent's TRY-ALL is SELECTED at time 0; no goals, promises or locks (xenonite §6)."""
+    """Every agent's TRY-ALL is SELECTED at time 0; no goals, promises or locks (docs/xenonite.md §6)."""
     agents = tuple(AgentState(Phase.FORMULATING, 0, -1, frozenset(), None, scn.init_local[i],
                               frozenset()) for i in range(len(scn.agents)))
     return State(0, scn.init_shared, agents, frozenset(), frozenset())
@@ -122,7 +122,7 @@ def slot_promised(scn: Scenario, s: State, a: int, slot: Slot) -> Promised:
 
 
 def passes_formulation(scn: Scenario, s: State, a: int, slot: Slot) -> bool:
-    """The Xenonite formulation rule: bindings hold, and sat_or_promised (cx-semantics §6)."""
+    """The Xenonite formulation rule: bindings hold, and sat_or_promised (docs/cx.md §2.5, §6)."""
     facts = view(scn, s, a)
     if slot.binding is not None and not holds(slot.binding, facts):
         return False
@@ -159,7 +159,7 @@ def _is_current(s: State, ref: GoalRef) -> bool:
 def delayed_resources(scn: Scenario, s: State, a: int, refs: frozenset[GoalRef],
                       slot: Slot) -> frozenset[str]:
     """D ∩ R: base resources of the promising goals that are still dispatched (the RESOURCES
-    pseudo-promise, cx-semantics §3.4), restricted to the slot's own resources."""
+    pseudo-promise, docs/cx.md §3.4), restricted to the slot's own resources."""
     if not (scn.options.promise_resources and refs):
         return frozenset()
     held: set[str] = set()
@@ -581,12 +581,12 @@ def effect_acquire_delayed(scn: Scenario, s: State, a: int, r: str) -> State:
 
 
 def effect_start_action(scn: Scenario, s: State, a: int, duration: int) -> State:
-    """RUNNING; in the integer-second loop it ends in second now + d + 1 (xenonite §10)."""
+    """RUNNING; in the integer-second loop it ends in second now + d + 1 (docs/xenonite.md §10)."""
     return _set_goal(s, a, running=True, ends_at=s.now + duration + 1)
 
 
 def _apply_facts(scn: Scenario, s: State, a: int, act: ActionInstance) -> State:
-    """All effects at once at the end (cx §7.3): deletes, then adds (adds win)."""
+    """All effects at once at the end (docs/cx.md §7.3): deletes, then adds (adds win)."""
     local, shared = s.agents[a].local_facts, s.shared_facts
     dl = {x for x in act.deletes if x[0] in scn.local_preds}
     ds = {x for x in act.deletes if x[0] in scn.shared_preds}

@@ -62,7 +62,7 @@ class ConditionSpec:
 @dataclass(frozen=True)
 class ActionSpec:
     """A durative action.  The CX evaluates all conditions together when it selects the action
-    and applies all effects together when the action ends (cx-semantics.md §7.3)."""
+    and applies all effects together when the action ends (docs/cx.md §7.3)."""
     name: str
     params: tuple[tuple[str, str], ...]
     conditions: tuple[ConditionSpec, ...]

@@ -9,7 +9,7 @@ from promisecheck.model.formula import Atom
 
 
 class Mode(IntEnum):
-    """Goal modes of the CX (cx-semantics.md §2.1); NONE = no goal (not yet made, or deleted)."""
+    """Goal modes of the CX (docs/cx.md §2.1); NONE = no goal (not yet made, or deleted)."""
     NONE = 0
     FORMULATED = 1
     SELECTED = 2

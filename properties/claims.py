@@ -219,7 +219,7 @@ _OUT = {"U": Outcome.UNKNOWN, "COMPLETED": Outcome.COMPLETED, "FAILED": Outcome.
 
 
 def legal_pairs() -> frozenset[tuple[tuple[int, int], tuple[int, int]]]:
-    """The CX's mode transitions (cx-semantics §2.3, D1, D2, D5) closed under sequencing within
+    """The CX's mode transitions (docs/cx.md §2.3: D1, D2, D5) closed under sequencing within
     one macro-step: reflexive, transitive, never through deletion and re-creation."""
     out = set()
     for start in _EDGES:

@@ -1,4 +1,4 @@
-"""The Xenonite evaluation scenario (xenonite.md), loaded from its shipped file.
+"""The Xenonite evaluation scenario (docs/xenonite.md), loaded from its shipped file.
 
 The source of truth is `files/xenonite.cx` (with `files/xenonite-<configuration>.pddl`): two
 configurations, ``apr2022`` (the branch head the paper's numbers most likely come from, the

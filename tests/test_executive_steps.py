@@ -204,7 +204,7 @@ def test_start_action_takes_any_duration_in_its_range() -> None:
 
 @pytest.mark.parametrize("now,active", [(9, True), (10, True), (11, False)])
 def test_promise_is_active_until_its_valid_at(now: int, active: bool) -> None:
-    """WALL-E's READY promise, valid at 10, exists while now <= 10 (cx-semantics §4.2)."""
+    """WALL-E's READY promise, valid at 10, exists while now <= 10 (docs/cx.md §4.2)."""
     scn = scenario(Options())
     s = replace(run(scn, PROMISER)[-1], now=now)
     got = [(p.atom, p.valid_at) for p in promises(scn, s)]
@@ -241,7 +241,7 @@ def test_retract_releases_only_the_agents_own_locks() -> None:
 # --- the state's values ---------------------------------------------------------------------
 
 def test_modes_are_distinct_and_in_lifecycle_order() -> None:
-    """cx-semantics §2.1's modes, none an alias of another (an alias would merge two modes of
+    """docs/cx.md §2.1's modes, none an alias of another (an alias would merge two modes of
     the lifecycle claim), numbered along the lifecycle as the encoding's mode field is."""
     got = [(m.name, int(m)) for m in Mode]
     want = [(n, i) for i, n in enumerate(("NONE", "FORMULATED", "SELECTED", "EXPANDED",
