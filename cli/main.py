@@ -265,7 +265,20 @@ def cmd_check(args: argparse.Namespace) -> int:
         _refuse_unless(p in known, f"unknown property '{p}'; expected one of {', '.join(known)}")
     _check_engine_options(args)
     outputs = checked_outputs(args.trace, args.timeline)
+    started = time.monotonic()
+    print(f"compiling {args.scenario} …", file=sys.stderr, flush=True)
     scn = _command_scenario(args)
+    spent = time.monotonic() - started
+    print(f"compiled in {spent:.1f} s: {len(scn.slots)} goals over {len(scn.agents)} agents",
+          file=sys.stderr, flush=True)
+    if args.budget is not None:   # the budget covers compiling the scenario too
+        if spent >= args.budget:
+            print(f"\n{scn.name}  (engine {args.engine})")
+            for p in props:
+                print(f"  {p:<28} unknown, no depth checked: time budget of {args.budget:g} s "
+                      "ran out while compiling the scenario")
+            return EXIT_UNKNOWN
+        args.budget -= spent
     safety = tuple(p for p in props if p in PROPERTIES)
     verdicts = _run_engine(args, scn, safety) if safety else {}
     verdicts.update(_run_liveness(args, scn, tuple(p for p in props if p not in PROPERTIES)))

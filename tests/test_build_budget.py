@@ -30,3 +30,14 @@ def test_a_build_reports_what_it_builds():
     kinds = {p.building.split()[0] for p in seen}
     assert {"end_scenario", "formulate_goals", "start_action", "advance_time"} <= kinds, kinds
     assert all(p.depth == -1 and not p.open for p in seen), seen[:3]
+
+
+def test_the_budget_covers_compiling_the_scenario(capsys):
+    """A budget smaller than the scenario's compile time ends every property as unknown,
+    saying so, after a progress line: nothing runs outside the budget unannounced."""
+    from promisecheck.cli.main import main
+    assert main(["check", "xenonite", "--robots", "3", "--containers", "5", "--depth", "3",
+                 "--budget", "0.01"]) == 2
+    out = capsys.readouterr()
+    assert "compiling xenonite" in out.err, out.err
+    assert out.out.count("ran out while compiling the scenario") == 7, out.out
