@@ -4,7 +4,7 @@ the knobs filled_offset, start_then_move and end, the seventh property, the chan
 and the three new entries."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from promisecheck.model.errors import InputError
 from promisecheck.model.scenario import (
@@ -30,23 +30,8 @@ def _e(pred: str, *terms: str, pos: bool = True) -> EffectSpec:
     return EffectSpec(pred, terms, pos)
 
 
-@dataclass(frozen=True)
-class Mini:
-    """Knobs of the running example."""
-    robots: tuple[str, ...] = ("WALL-E", "R2D2")
-    starters: tuple[str, ...] = ("WALL-E",)
-    cleaners: tuple[str, ...] = ("R2D2",)
-    clean_lookahead: int = 25
-    ready_offset: int = 10
-    idle_offset: int = 40
-    clean_needs_machine: bool = False   # the paper's Scenario 4: CleanMachine requires M1
-    start_may_fail: bool = False
-    may_stall: tuple[str, ...] = ()
-    move_duration: int = 5
-    filled_offset: int | None = None   # StartMachine also promises M1 FILLED at this offset
-    start_then_move: bool = False      # StartMachine's plan moves its robot after starting M1
-    end: str = "(exists (?c - container) (container-filled ?c PROCESSITE))"
-    options: Options = field(default_factory=Options)
+# The knobs are the input both definitions take, not what this file freezes.
+from promisecheck.scenarios.catalogue import Mini  # noqa: E402
 
 
 def mini_spec(name: str, k: Mini) -> ScenarioSpec:
