@@ -15,7 +15,7 @@ from promisecheck.proofs.parameters import apply_params, base_spec, check_names
 
 cli = importlib.import_module("promisecheck.cli.main")
 BAD_INPUT = 3
-PROMISE_LATE = ["promise-late", "--property", "promises_kept", "--depth", "9"]
+PROMISE_LATE = ["promise-late", "--property", "promises_kept", "--depth", "14"]
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -77,7 +77,7 @@ def test_sweep_writes_each_point_and_resume_skips_them(capsys, tmp_path) -> None
     status = {r["point"]["offset[START-MACHINE:0]"]: r["verdicts"]["promises_kept"]["status"]
               for r in lines}
     assert status == {4: "violated", 5: "no counterexample up to depth"}, status
-    assert "VIOLATED@9" in table and "ok-to-depth 9" in table, table
+    assert "VIOLATED@13" in table and "ok-to-depth 14" in table, table
     with open(out, "a") as f:
         f.write('{"point": {"offset')          # a sweep killed in the middle of a line
     code, _, err = run(capsys, "sweep", *PROMISE_LATE, "--param", "offset[START-MACHINE:0]=4..6",
@@ -121,9 +121,9 @@ def test_synthesize_prints_the_boundary_with_both_witnesses(capsys) -> None:
                        "--range", "3..7", "--grid", "2")
     assert code == 0, out
     assert "smallest offset[START-MACHINE:0] for which promises_kept holds: 5" in out, out
-    assert "at offset[START-MACHINE:0]=5: no counterexample up to depth 9 [bounded check, not a " \
+    assert "at offset[START-MACHINE:0]=5: no counterexample up to depth 14 [bounded check, not a " \
            "proof]" in out, out
-    assert "at offset[START-MACHINE:0]=4: violated at depth 9" in out, out
+    assert "at offset[START-MACHINE:0]=4: violated at depth 13" in out, out
     assert "VIOLATED: promises_kept" in out, out      # the replayed trace is printed
 
 
