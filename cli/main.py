@@ -266,11 +266,11 @@ def cmd_check(args: argparse.Namespace) -> int:
     _check_engine_options(args)
     outputs = checked_outputs(args.trace, args.timeline)
     started = time.monotonic()
-    print(f"compiling {args.scenario} …", file=sys.stderr, flush=True)
     scn = _command_scenario(args)
     spent = time.monotonic() - started
-    print(f"compiled in {spent:.1f} s: {len(scn.slots)} goals over {len(scn.agents)} agents",
-          file=sys.stderr, flush=True)
+    if spent >= 1.0:   # a long compile is reported (small scenarios keep stderr quiet)
+        print(f"compiled {args.scenario} in {spent:.1f} s: {len(scn.slots)} goals over "
+              f"{len(scn.agents)} agents", file=sys.stderr, flush=True)
     if args.budget is not None:   # the budget covers compiling the scenario too
         if spent >= args.budget:
             print(f"\n{scn.name}  (engine {args.engine})")

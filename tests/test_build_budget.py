@@ -34,10 +34,10 @@ def test_a_build_reports_what_it_builds():
 
 def test_the_budget_covers_compiling_the_scenario(capsys):
     """A budget smaller than the scenario's compile time ends every property as unknown,
-    saying so, after a progress line: nothing runs outside the budget unannounced."""
+    saying so, and the long compile is reported: nothing runs outside the budget unannounced."""
     from promisecheck.cli.main import main
     assert main(["check", "xenonite", "--robots", "3", "--containers", "5", "--depth", "3",
                  "--budget", "0.01"]) == 2
     out = capsys.readouterr()
-    assert "compiling xenonite" in out.err, out.err
+    assert "compiled xenonite in" in out.err, out.err
     assert out.out.count("ran out while compiling the scenario") == 7, out.out
