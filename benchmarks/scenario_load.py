@@ -1,6 +1,7 @@
 """Load time of Xenonite 3 × 5: the shipped file (scenarios/files/xenonite.cx, through the
-loader) against the Python definition it replaced (tests/reference/xenonite_py.py), side by
-side in one run, interleaved, medians of 5.  Both the spec alone and spec + compile_scenario
+loader) against the Python definition it replaced (tests/reference/xenonite_py.py, removed after
+commit 4af1a7c; read back from git history, so this needs a clone with that commit), side by side
+in one run, interleaved, medians of 5.  Both the spec alone and spec + compile_scenario
 (which is shared, and dominates).
 
     .venv/bin/python benchmarks/scenario_load.py
@@ -9,7 +10,9 @@ from __future__ import annotations
 
 import importlib.util
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -19,9 +22,19 @@ from promisecheck.scenarios.xenonite import xenonite_spec
 ROOT = Path(__file__).resolve().parents[1]
 
 
+FROZEN = "4af1a7c:tests/reference/xenonite_py.py"
+
+
 def python_definition():
-    spec = importlib.util.spec_from_file_location("reference_xenonite_py",
-                                                  ROOT / "tests" / "reference" / "xenonite_py.py")
+    try:
+        text = subprocess.run(["git", "show", FROZEN], cwd=ROOT, check=True, capture_output=True,
+                              text=True).stdout
+    except (OSError, subprocess.CalledProcessError) as e:
+        sys.exit(f"scenario_load: cannot read {FROZEN} from git ({e}); this benchmark needs a clone "
+                 "with the project's history")
+    path = Path(tempfile.mkdtemp()) / "xenonite_py.py"
+    path.write_text(text)
+    spec = importlib.util.spec_from_file_location("reference_xenonite_py", path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod
     spec.loader.exec_module(mod)

@@ -9,6 +9,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from promisecheck.cli.formula import answer, answer_text, load_json
+from promisecheck.model import formula as fm
 from promisecheck.model.errors import InputError
 from promisecheck.model.formula import (
     And,
@@ -16,14 +17,6 @@ from promisecheck.model.formula import (
     Equals,
     Exists,
     Forall,
-    GAnd,
-    GAtom,
-    GEq,
-    GExists,
-    GForall,
-    GNode,
-    GNot,
-    GOr,
     Imply,
     Not,
     Or,
@@ -74,7 +67,7 @@ class Case:
     want: Promised
     objects: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
-    def node(self) -> GNode:
+    def node(self) -> fm.GNode:
         return ground(parse_formula(self.formula), dict(self.objects))
 
     def world(self):
@@ -152,18 +145,18 @@ def test_fresh_tracker_is_static_cx_on_examples(case: Case) -> None:
 
 def test_top_level_atom_is_wrapped_in_a_conjunction() -> None:
     """docs/cx.md §5.1: a lone true atom with a positive promise has no F, a false one has."""
-    g = GAtom(make_atom("p"))
+    g = fm.GAtom(make_atom("p"))
     promises = [promise("p +1010 G1")]
     got = promised_times(g, {make_atom("p")}, promises, NOW, "cx")
     assert got == P(True, None, "", None, ""), got
     got = promised_times(g, frozenset(), promises, NOW, "cx")
     assert got == P(False, 1010, "G1", None, ""), got
-    got = promised_times(GNot(g), {make_atom("p")}, promises, NOW, "cx")
+    got = promised_times(fm.GNot(g), {make_atom("p")}, promises, NOW, "cx")
     assert got == P(False, None, "", 1010, "G1"), got
 
 
 def test_equal_times_first_promise_wins() -> None:
-    g = GAnd((GAtom(make_atom("p")), GAtom(make_atom("q"))))
+    g = fm.GAnd((fm.GAtom(make_atom("p")), fm.GAtom(make_atom("q"))))
     for order in (["p +1010 G1", "p +1010 G2"], ["p +1010 G2", "p +1010 G1"]):
         got = promised_times(g, {make_atom("q")}, [promise(s) for s in order], NOW, "cx")
         assert got.from_goals == (goal(order[0].split()[2]),), (got, order)
@@ -395,9 +388,9 @@ def test_free_variables_and_substitute_respect_binding() -> None:
 def test_ground_expands_quantifiers_and_imply() -> None:
     f = parse_formula("(forall (?r - robot ?l) (imply (at ?r ?l) (free ?l)))")
     got = ground(f, {"Robot": ["wall-e"], "loc": ["BASE", "DEPOT"]})
-    at = lambda r, l: GAtom(make_atom("at", (r, l)))  # noqa: E731
-    free = lambda l: GAtom(make_atom("free", (l,)))  # noqa: E731
-    want = GForall(tuple(GOr((GNot(at("WALL-E", l)), free(l)))
+    at = lambda r, l: fm.GAtom(make_atom("at", (r, l)))  # noqa: E731
+    free = lambda l: fm.GAtom(make_atom("free", (l,)))  # noqa: E731
+    want = fm.GForall(tuple(fm.GOr((fm.GNot(at("WALL-E", l)), free(l)))
                          for l in ("WALL-E", "BASE", "DEPOT")))
     assert got == want, (got, want)
 
@@ -405,7 +398,7 @@ def test_ground_expands_quantifiers_and_imply() -> None:
 def test_ground_with_binding_and_object_type() -> None:
     f = parse_formula("(and (p ?r) (exists (?o - object) (= ?o ?r)))")
     got = ground(f, {"robot": ["R1"], "box": ["B1", "R1"]}, {"?r": "r1"})
-    want = GAnd((GAtom(("p", ("R1",))), GExists((GEq("R1", "R1"), GEq("B1", "R1")))))
+    want = fm.GAnd((fm.GAtom(("p", ("R1",))), fm.GExists((fm.GEq("R1", "R1"), fm.GEq("B1", "R1")))))
     assert got == want, (got, want)
     assert holds(got, {("p", ("R1",))}), got
 
@@ -447,16 +440,16 @@ ATOMS = (("p", ("A",)), ("p", ("B",)), ("q", ()), ("r", ("A", "B")))
 GOALS = tuple(f"G{i}@{AGENT}" for i in range(8))
 
 
-def ground_formulas(depth: int = 3) -> st.SearchStrategy[GNode]:
+def ground_formulas(depth: int = 3) -> st.SearchStrategy[fm.GNode]:
     """Ground formulas of nesting depth at most depth over ATOMS and two equalities."""
-    leaves = st.one_of(st.sampled_from(ATOMS).map(GAtom),
-                       st.sampled_from((GEq("A", "A"), GEq("A", "B"))))
+    leaves = st.one_of(st.sampled_from(ATOMS).map(fm.GAtom),
+                       st.sampled_from((fm.GEq("A", "A"), fm.GEq("A", "B"))))
     if depth == 0:
         return leaves
     sub = ground_formulas(depth - 1)
     kids = st.lists(sub, max_size=3).map(tuple)
-    return st.one_of(leaves, leaves, sub.map(GNot), kids.map(GAnd), kids.map(GOr),
-                     kids.map(GForall), kids.map(GExists))
+    return st.one_of(leaves, leaves, sub.map(fm.GNot), kids.map(fm.GAnd), kids.map(fm.GOr),
+                     kids.map(fm.GForall), kids.map(fm.GExists))
 
 
 @st.composite
@@ -477,7 +470,7 @@ def active_views(promises) -> list[PromiseView]:
 
 @settings(max_examples=200, deadline=None)
 @given(ground_formulas(), worlds())
-def test_fresh_tracker_is_static_cx(g: GNode, world) -> None:
+def test_fresh_tracker_is_static_cx(g: fm.GNode, world) -> None:
     facts, now, promises = world
     views = active_views(promises)
     tracker = CxTracker(g)
@@ -489,9 +482,9 @@ def test_fresh_tracker_is_static_cx(g: GNode, world) -> None:
 
 
 P_A = ("p", ("A",))
-LATE_OR = GOr((GAtom(P_A), GEq("A", "A")))
+LATE_OR = fm.GOr((fm.GAtom(P_A), fm.GEq("A", "A")))
 """Satisfied by its equality while (p A) is false and promised at 0 < now = 1 (issue 17)."""
-LATE_AND = GNot(GAnd((GAtom(P_A), GAtom(("q", ())))))
+LATE_AND = fm.GNot(fm.GAnd((fm.GAtom(P_A), fm.GAtom(("q", ())))))
 """Satisfied: (q) is false while (p A) is true with a late negated promise at 0 < now = 1."""
 
 
@@ -499,10 +492,10 @@ LATE_AND = GNot(GAnd((GAtom(P_A), GAtom(("q", ())))))
 @given(ground_formulas(), worlds())
 @example(LATE_OR, (frozenset(), 1, [(P_A, False, 0, True)]))
 @example(LATE_AND, (frozenset({P_A}), 1, [(P_A, True, 0, True)]))
-def test_paper_not_is_complement(g: GNode, world) -> None:
+def test_paper_not_is_complement(g: fm.GNode, world) -> None:
     facts, now, promises = world
     p = promised_times(g, facts, active_views(promises), now, "paper")
-    n = promised_times(GNot(g), facts, active_views(promises), now, "paper")
+    n = promised_times(fm.GNot(g), facts, active_views(promises), now, "paper")
     got = (n.sat, n.from_, n.until, n.from_goals, n.until_goals)
     want = (not p.sat, p.until, p.from_, p.until_goals, p.from_goals)
     assert got == want, (got, want)
@@ -529,7 +522,7 @@ def test_paper_unsatisfied_and_is_until_now_and_names_no_promiser() -> None:
 
 def test_paper_satisfied_or_inside_and_adds_no_goal() -> None:
     """The satisfied disjunct of a promised conjunction adds no promiser to its From goals."""
-    g = GAnd((LATE_OR, GAtom(("q", ()))))
+    g = fm.GAnd((LATE_OR, fm.GAtom(("q", ()))))
     views = [PromiseView(P_A, False, 0, "G0@X"), PromiseView(("q", ()), False, 5, "G1@X")]
     got = promised_times(g, frozenset(), views, 1, "paper")
     assert got == Promised(False, 5, 1, ("G1@X",), ()), got

@@ -20,20 +20,9 @@ from hypothesis import strategies as st
 
 from promisecheck.encodings.layout import encode_state, state_equals
 from promisecheck.encodings.transition import Encoding
+from promisecheck.model import scenario as sc
 from promisecheck.model.executive import apply_step, initial_state, successors
-from promisecheck.model.scenario import (
-    ActionSpec,
-    AgentSpec,
-    EffectSpec,
-    GoalClassSpec,
-    Options,
-    PlanSpec,
-    PredicateSpec,
-    PromiseSpec,
-    Scenario,
-    ScenarioSpec,
-    compile_scenario,
-)
+from promisecheck.model.scenario import Scenario, compile_scenario
 from promisecheck.model.simulate import Run, simulate
 from promisecheck.model.state import State, Step
 from promisecheck.model.steps import STEP_NAMES
@@ -262,19 +251,19 @@ def _sat_with_a_tied_promise() -> Scenario:
     """Shrunk from a RandomMachineFullSize failure (tests/test_stateful.py).  Paper semantics:
     R1's G1 promises (q X) valid now; R2's G2 precondition (or (q X) (not (p X))) holds, and
     the `or`'s From ties between the promised (q X) and the true (not (p X))."""
-    act = ActionSpec("act1", (), (), (EffectSpec("q", ("X",), True),), (1, 1))
+    act = sc.ActionSpec("act1", (), (), (sc.EffectSpec("q", ("X",), True),), (1, 1))
 
-    def goal(name: str, pre: str, promises: tuple[PromiseSpec, ...]) -> GoalClassSpec:
-        return GoalClassSpec(name, name, (("?r", "robot"),), f"(and (may-{name.lower()} ?r) {pre})",
-                             None, 5, ("M1",), promises, (PlanSpec((("act1", ()),)),))
-    preds = tuple(PredicateSpec(n, (t,)) for n, t in
+    def goal(name: str, pre: str, promises: tuple[sc.PromiseSpec, ...]) -> sc.GoalClassSpec:
+        return sc.GoalClassSpec(name, name, (("?r", "robot"),), f"(and (may-{name.lower()} ?r) {pre})",
+                             None, 5, ("M1",), promises, (sc.PlanSpec((("act1", ()),)),))
+    preds = tuple(sc.PredicateSpec(n, (t,)) for n, t in
                   (("p", "item"), ("q", "item"), ("may-g1", "robot"), ("may-g2", "robot")))
-    spec = ScenarioSpec(
+    spec = sc.ScenarioSpec(
         "sat-with-a-tied-promise", {"robot": ("R1", "R2"), "item": ("X",)}, preds, (act,),
-        (goal("G1", "(not (p X))", (PromiseSpec("q", ("X",), False, 0),)),
+        (goal("G1", "(not (p X))", (sc.PromiseSpec("q", ("X",), False, 0),)),
          goal("G2", "(or (q X) (not (p X)))", ())),
-        (AgentSpec("R1", "R1"), AgentSpec("R2", "R2")), (),
-        (("may-g1", ("R1",)), ("may-g2", ("R2",))), "(q X)", Options(semantics="paper"),
+        (sc.AgentSpec("R1", "R1"), sc.AgentSpec("R2", "R2")), (),
+        (("may-g1", ("R1",)), ("may-g2", ("R2",))), "(q X)", sc.Options(semantics="paper"),
         horizon=10)
     return compile_scenario(spec)
 

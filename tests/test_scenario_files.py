@@ -1,15 +1,15 @@
 """The shipped scenario files are the source of truth: they compile to exactly what the Python
-definitions did (frozen in tests/reference/), and the commands accept a file."""
+definitions did (their output frozen in tests/reference/scenario_snapshots.json), and the commands
+accept a file."""
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import json
 import os
-import sys
 from pathlib import Path
 
 import pytest
+from snapshot_codec import decode_knobs, encode, field_hashes
 
 from promisecheck.cli.main import main
 from promisecheck.model.scenario import compile_scenario
@@ -17,78 +17,72 @@ from promisecheck.model.simulate import simulate
 from promisecheck.scenarios import catalogue
 from promisecheck.scenarios.xenonite import xenonite_file, xenonite_spec
 
-REF = Path(__file__).parent / "reference"
+SNAP = json.loads((Path(__file__).parent / "reference" / "scenario_snapshots.json").read_text())
+IGNORED = ("source", "planner_prune")
 
 
-def _module(name: str):
-    spec = importlib.util.spec_from_file_location(f"reference_{name}", REF / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[f"reference_{name}"] = mod     # dataclasses look their module up
-    spec.loader.exec_module(mod)
-    return mod
-
-
-OLD_XEN, OLD_CAT = _module("xenonite_py"), _module("catalogue_py")
-
-
-def _differences(a, b) -> list[str]:
-    """Fields of two ScenarioSpecs that differ, with evidence: all but the source label and
-    planner_prune, which the Python definition encoded in its source label (see
+def _differences(old: dict, new) -> list[str]:
+    """Fields where a ScenarioSpec differs from a frozen one, with evidence: all but the source
+    label and planner_prune, which the Python definition encoded in its source label (see
     test_xenonite_prunes_start_machine_in_apr2022_only)."""
-    out = []
-    for f in dataclasses.fields(a):
-        x, y = getattr(a, f.name), getattr(b, f.name)
-        if f.name not in ("source", "planner_prune") and x != y:
-            out.append(f"{f.name}: {x!r:.300} != {y!r:.300}")
-    return out
+    enc = encode(new)
+    assert enc["$type"] == old["$type"] == "ScenarioSpec"
+    return [f"{k}: {json.dumps(old.get(k))[:300]} != {json.dumps(enc.get(k))[:300]}"
+            for k in sorted(set(old) | set(enc)) if k not in IGNORED and old.get(k) != enc.get(k)]
 
 
-@pytest.mark.parametrize("cfg", ["apr2022", "dec2021"])
-@pytest.mark.parametrize("robots,containers,promises", [(3, 5, True), (3, 5, False), (1, 1, True),
-                                                        (2, 7, True), (9, 20, False)])
-def test_xenonite_file_equals_the_python_definition(cfg, robots, containers, promises):
-    old = OLD_XEN.xenonite_spec(cfg, robots, containers, promises)
-    new = xenonite_spec(cfg, robots, containers, promises)
-    assert _differences(old, new) == [], _differences(old, new)
+@pytest.mark.parametrize("case", SNAP["xenonite_spec"], ids=lambda c: "-".join(map(str, c["args"])))
+def test_xenonite_file_equals_the_python_definition(case):
+    cfg, robots, containers, promises = case["args"]
+    diff = _differences(case["spec"], xenonite_spec(cfg, robots, containers, promises))
+    assert diff == [], diff
 
 
 def test_xenonite_prunes_start_machine_in_apr2022_only():
     """What planning/expander.py used to read off the source label "xenonite:apr2022"."""
     got = {cfg: xenonite_spec(cfg).planner_prune for cfg in ("apr2022", "dec2021")}
     assert got == {"apr2022": ("start-machine",), "dec2021": ()}, got
-    assert OLD_XEN.xenonite_spec("apr2022").source == "xenonite:apr2022"
+    assert SNAP["xenonite_source"] == "xenonite:apr2022"
 
 
-@pytest.mark.parametrize("cfg", ["apr2022", "dec2021"])
-def test_xenonite_compiles_to_the_same_scenario(cfg):
-    old = compile_scenario(OLD_XEN.xenonite_spec(cfg, 1, 2))
-    new = compile_scenario(xenonite_spec(cfg, 1, 2))
-    assert dataclasses.replace(old, spec=None) == dataclasses.replace(new, spec=None)
+@pytest.mark.parametrize("case", SNAP["xenonite_compiled"], ids=lambda c: c["args"][0])
+def test_xenonite_compiles_to_the_same_scenario(case):
+    cfg, robots, containers = case["args"]
+    new = field_hashes(dataclasses.replace(compile_scenario(xenonite_spec(cfg, robots, containers)),
+                                           spec=None))
+    assert [k for k in new if new[k] != case["field_sha256"].get(k)] == []
+    assert set(new) == set(case["field_sha256"])
 
 
 def test_a_planted_difference_is_seen():
-    """The comparison can fail: one lookahead changed is reported."""
-    old = OLD_XEN.xenonite_spec()
-    g = dataclasses.replace(old.goal_classes[0], lookahead=31)
-    changed = dataclasses.replace(old, goal_classes=(g,) + old.goal_classes[1:])
+    """The comparison can fail: one lookahead changed is reported, and only it."""
+    spec = xenonite_spec()
+    g = dataclasses.replace(spec.goal_classes[0], lookahead=spec.goal_classes[0].lookahead + 1)
+    changed = dataclasses.replace(spec, goal_classes=(g,) + spec.goal_classes[1:])
+    old = next(c["spec"] for c in SNAP["xenonite_spec"] if c["args"] == ["apr2022", 3, 5, True])
     assert [d.split(":")[0] for d in _differences(old, changed)] == ["goal_classes"]
+    compiled = dataclasses.replace(compile_scenario(xenonite_spec("apr2022", 1, 2)), spec=None)
+    moved = dataclasses.replace(compiled, slots=compiled.slots[1:])
+    case = SNAP["xenonite_compiled"][0]
+    assert [k for k, v in field_hashes(moved).items() if v != case["field_sha256"][k]] == ["slots"]
 
 
-@pytest.mark.parametrize("old", OLD_CAT.CATALOGUE, ids=lambda e: e.name)
-def test_catalogue_file_equals_the_python_entry(old):
-    new = catalogue.entry(old.name)
-    assert _differences(OLD_CAT.mini_spec(old.name, old.knobs), new.scenario().spec) == []
-    got = (new.description, new.expected, new.depth, new.planted, new.slow)
-    assert got == (old.description, old.expected, old.depth, old.planted, old.slow), got
+@pytest.mark.parametrize("case", SNAP["catalogue"], ids=lambda c: c["name"])
+def test_catalogue_file_equals_the_python_entry(case):
+    new = catalogue.entry(case["name"])
+    assert _differences(case["spec"], new.scenario().spec) == []
+    got = encode((new.description, new.expected, new.depth, new.planted, new.slow))
+    assert got == case["entry"], (got, case["entry"])
 
 
-@pytest.mark.parametrize("knobs", [dict(starters=(), cleaners=()),
-                                   dict(robots=("WALL-E",), starters=("WALL-E",), cleaners=()),
-                                   dict(start_may_fail=True, move_duration=1, may_stall=("R2D2",))])
-def test_mini_variants_equal_the_python_definition(knobs):
-    old = OLD_CAT.mini_spec("x", OLD_CAT.Mini(**knobs))
-    new = catalogue.mini_spec("x", catalogue.Mini(**knobs))
-    assert _differences(old, new) == []
+def test_every_catalogue_entry_is_frozen():
+    assert sorted(c["name"] for c in SNAP["catalogue"]) == sorted(e.name for e in catalogue.CATALOGUE)
+
+
+@pytest.mark.parametrize("case", SNAP["mini"], ids=lambda c: ",".join(k for k, _ in c["knobs"]["$dict"]))
+def test_mini_variants_equal_the_python_definition(case):
+    new = catalogue.mini_spec("x", catalogue.Mini(**decode_knobs(case["knobs"])))
+    assert _differences(case["spec"], new) == []
 
 
 def _json_out(capsys, argv) -> dict:
