@@ -20,6 +20,7 @@ import z3
 from promisecheck.encodings.layout import horizon_for_depth
 from promisecheck.model.errors import PromisecheckError
 from promisecheck.model.scenario import Scenario
+from promisecheck.proofs.solvers import ValueModel, solve
 from promisecheck.proofs.system import ScenarioSystem, SymbolicSystem
 from promisecheck.proofs.verdict import (
     HOLDS_TO_DEPTH,
@@ -35,7 +36,14 @@ from promisecheck.proofs.verdict import (
 )
 from promisecheck.properties.claims import PROPERTIES
 
-SOLVERS = ("incremental-bv", "incremental-smt", "fresh-bv")
+SOLVERS = ("incremental-bv", "incremental-smt", "fresh-bv", "fresh-yices", "fresh-bitwuzla")
+"""z3 set-ups first (the first is the default), then other solvers of proofs/solvers.py, each
+query posed afresh as SMT-LIB2 text."""
+OTHER_SOLVERS = {"fresh-yices": "yices", "fresh-bitwuzla": "bitwuzla"}
+
+
+NO_LIMIT = 7 * 24 * 3600.0
+"""The per-query timeout handed to another solver when the run has no budget (seconds)."""
 
 
 class BudgetExhausted(PromisecheckError):
@@ -70,8 +78,12 @@ class Unrolling:
 
     `incremental-bv` (the default) keeps one z3 QF_BV solver (bit-blasting into an incremental
     SAT solver) and guards each query by an assumption literal; `incremental-smt` does the same
-    with z3's general SMT core; `fresh-bv` poses each query to a new QF_BV solver.  Measured
-    side by side in benchmarks/bmc_solvers.py.  The transitions are built by the system."""
+    with z3's general SMT core; `fresh-bv` poses each query to a new QF_BV solver;
+    `fresh-yices` and `fresh-bitwuzla` pose each query, as SMT-LIB2 text, to Yices 2 or
+    Bitwuzla (proofs/solvers.py), whose values are decoded and replayed like a z3 model; they
+    need a system that names its variables (`vars_of`, `step_vars`, as ScenarioSystem does).
+    Measured side by side in benchmarks/bmc_solvers.py.  The transitions are built by the
+    system."""
 
     def __init__(self, system: SymbolicSystem, solver: str = "incremental-bv") -> None:
         if solver not in SOLVERS:
@@ -82,8 +94,11 @@ class Unrolling:
                     if solver == "incremental-smt" else None)
         if self.inc is not None:
             self.inc.add(self.frames[0])
-        self.model: z3.ModelRef | None = None
+        self.model: z3.ModelRef | ValueModel | None = None
         self.reason = ""
+        if solver in OTHER_SOLVERS and not hasattr(system, "vars_of"):
+            raise PromisecheckError(f"--solver {solver} needs a system that names its variables "
+                                    "(vars_of/step_vars)")
 
     def extend(self) -> None:
         """One more transition: k → k + 1."""
@@ -95,6 +110,8 @@ class Unrolling:
 
     def check(self, bad: z3.BoolRef, label: str, seconds_left: float | None) -> z3.CheckSatResult:
         """sat (model in `self.model`), unsat, or unknown (z3's reason in `self.reason`)."""
+        if self.mode in OTHER_SOLVERS:
+            return self._check_other(bad, seconds_left)
         solver = self.inc if self.inc is not None else z3.SolverFor("QF_BV")
         if seconds_left is not None:
             solver.set("timeout", max(1, int(seconds_left * 1000)))
@@ -108,6 +125,15 @@ class Unrolling:
         self.model = solver.model() if res == z3.sat else None
         self.reason = solver.reason_unknown() if res == z3.unknown else ""
         return res
+
+    def _check_other(self, bad: z3.BoolRef, seconds_left: float | None) -> z3.CheckSatResult:
+        wanted = [v for i in range(self.k + 1) for v in self.system.vars_of(i)]
+        wanted += [v for i in range(self.k) for v in self.system.step_vars(i)]
+        timeout = NO_LIMIT if seconds_left is None else max(1.0, seconds_left)
+        answer = solve(OTHER_SOLVERS[self.mode], self.frames + [bad], wanted, timeout)
+        self.model = ValueModel(wanted, answer.values) if answer.result == "sat" else None
+        self.reason = f"{answer.solver}: {answer.reason}" if answer.result == "unknown" else ""
+        return {"sat": z3.sat, "unsat": z3.unsat}.get(answer.result, z3.unknown)
 
 
 @dataclass
@@ -143,6 +169,8 @@ class _Run:
         """A solver `unknown` caused by our own time limit says so, not z3's 'canceled'."""
         if self.out_of_time(slack=0.05) or self.unroll.reason in ("canceled", "timeout"):
             return f"time budget of {self.budget:.0f} s ran out" if self.budget else "solver timeout"
+        if self.unroll.mode in OTHER_SOLVERS:
+            return self.unroll.reason
         return f"z3: {self.unroll.reason}"
 
     def close(self, name: str, status: Status, depth: int, reason: str = "",
