@@ -311,9 +311,20 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def _run_liveness(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...]) -> dict:
     """Liveness properties, whatever the engine: the explicit search for fair lassos over
-    abstract time (proofs/lasso.py)."""
+    abstract time (proofs/lasso.py), or with `--liveness bmc` BMC for lassos of at most
+    --depth steps (proofs/bmc_lasso.py)."""
     if not props:
         return {}
+    if args.liveness == "bmc":
+        from promisecheck.proofs.bmc_lasso import check_liveness_bmc
+        print(f"liveness ({', '.join(props)}): BMC for fair lassos of at most {args.depth} steps",
+              file=sys.stderr, flush=True)
+
+        def progress(pr) -> None:
+            if pr.depth >= 0:
+                print(f"lasso depth {pr.depth:>3}  {pr.seconds:7.1f} s  open: "
+                      f"{', '.join(pr.open) or '-'}", file=sys.stderr, flush=True)
+        return check_liveness_bmc(scn, props, args.depth, args.budget, progress)
     from promisecheck.proofs.lasso import check_liveness
     print(f"liveness ({', '.join(props)}): explicit search for fair lassos in abstract time",
           file=sys.stderr, flush=True)
@@ -684,6 +695,9 @@ def _check_parser(sub) -> None:
                         "certificate and trace paths) instead of the table")
     p.add_argument("--solver", choices=SOLVERS, default=None,
                    help=f"bmc only: z3 solver set-up (default {SOLVERS[0]})")
+    p.add_argument("--liveness", choices=("explicit", "bmc"), default="explicit",
+                   help="liveness properties: explicit search of the whole abstract state graph "
+                        "(default), or BMC for fair lassos of at most --depth steps")
     p.add_argument("--max-states", type=_integer(1), default=None,
                    help=f"bfs only: give up (unknown) beyond this many states "
                         f"(default {DEFAULT_MAX_STATES})")

@@ -258,7 +258,7 @@ def lasso_violation(scn: Scenario, name: str, states: list[State], steps: list[S
     if any(claim.ends(abstract_state(scn, u), st, abstract_state(scn, v))
            for u, st, v in zip(cyc, csteps, cyc[1:])):
         return None, f"the cycle ends the wait ({name})"
-    if csteps and claim.busy and not any(st.name in claim.busy for st in csteps):
+    if claim.busy and not any(st.name in claim.busy for st in csteps):
         return None, "the cycle is idle: nobody formulates, retries or is rejected on it"
     g = AbstractGraph(scn, nx.MultiDiGraph(), abstract_state(scn, states[0]))
     g.rep = {abstract_state(scn, s): s for s in cyc}
