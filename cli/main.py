@@ -29,7 +29,7 @@ from promisecheck.cli.report import (
 from promisecheck.cli.sweep import register as register_sweep
 from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Scenario
-from promisecheck.model.simulate import DEFAULT_MAX_STEPS
+from promisecheck.model.simulate import DEFAULT_MAX_STEPS, SCHEDULERS
 from promisecheck.proofs.bmc import SOLVERS
 from promisecheck.proofs.explicit import DEFAULT_MAX_STATES
 from promisecheck.proofs.swarm import DEFAULT_K as SWARM_K
@@ -649,7 +649,10 @@ def _simulate_parser(sub) -> None:
     p = sub.add_parser("simulate", help="run a scenario with and without promises")
     _add_scenario_args(p)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--scheduler", choices=("effects-first", "random"), default="effects-first")
+    p.add_argument("--scheduler", choices=SCHEDULERS, default="effects-first",
+                   help="effects-first (default): ending actions first, else seeded random; "
+                        "random: seeded, uniform; cx: the CX's own deterministic choice "
+                        "(salience, recency, goal priority; docs/cx.md §13; --seed unused)")
     p.add_argument("--planner", default=None, help="expand goals with a planner (kairos, aries, tamer)")
     p.add_argument("--planner-timeout", type=_seconds, default=None,
                    help="seconds per planner call (default 20; only with --planner)")

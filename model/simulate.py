@@ -82,7 +82,71 @@ def effects_first_chooser(rng: random.Random) -> Chooser:
     return choose
 
 
+CX_PHASE: dict[str, int] = {"end_scenario": 3, "finish_action": 2, "fail_action": 2,
+                            "stall_agent": 0, "advance_time": 0}
+"""Where a step falls in one second of the `cx` scheduler, earliest first (docs/cx.md §13):
+the end check (3); the executor's timers end actions and their effects apply (2); the agents'
+goal reasoning (1, not listed); time advances (0)."""
+CX_SALIENCE: dict[str, int] = {"formulate_goals": 500, "retract_goal": -1}
+"""The CX's salience of a step's rules within one agent (0, the default, not listed): the
+formulation rules' 500 (Xenonite's SALIENCE-GOAL-FORMULATE, above expand_compound) and
+evaluation's -1 (the lowest, docs/cx.md §2.3)."""
+NEVER_CHOSEN_BY_CX = frozenset({"fail_action", "stall_agent"})
+"""Failure injection: the `cx` scheduler runs the nominal mission."""
+
+
+def goal_priority(scn: Scenario, slot: int) -> float:
+    """The priority of the slot's goal class (the CX goal's `priority`, default 10.0)."""
+    cls = scn.slots[slot].cls
+    return next(g.priority for g in scn.spec.goal_classes if g.name == cls)
+
+
+def cx_chooser(scn: Scenario) -> Chooser:
+    """The CX's own choice (docs/cx.md §13), deterministic.  Largest first: the step's phase
+    of the second (CX_PHASE); recency: the agent that acted last, so each agent runs its
+    reactions to quiescence, else the first agent in scenario order; the rule's salience
+    (CX_SALIENCE); the goal of highest class priority, then the most recently formulated (a
+    burst formulates in slot order, so the last slot); the first step `enabled_steps` lists
+    (the shortest duration, resources in name order).  Failure injection is never chosen."""
+    last_acted: dict[int, int] = {}
+    count = [0]
+
+    def rank(indexed: tuple[int, Step]) -> tuple:
+        i, st = indexed
+        agent = -1 if st.agent is None else st.agent
+        return (CX_PHASE.get(st.name, 1), last_acted.get(agent, -1), -agent,
+                CX_SALIENCE.get(st.name, 0), _goal_rank(scn, st), -i)
+
+    def choose(steps: list[Step]) -> Step:
+        nominal = [st for st in steps if st.name not in NEVER_CHOSEN_BY_CX] or steps
+        _, step = max(enumerate(nominal), key=rank)
+        count[0] += 1
+        if step.agent is not None:
+            last_acted[step.agent] = count[0]
+        return step
+    return choose
+
+
+def _goal_rank(scn: Scenario, st: Step) -> tuple[float, int]:
+    """A goal choice's rank, larger first: its class's priority, then the later slot."""
+    if st.choice and st.choice[0][0] == "goal":
+        slot = st.choice[0][1]
+        return (goal_priority(scn, slot), slot)
+    return (0.0, 0)
+
+
 DEFAULT_MAX_STEPS = 200_000
+
+
+SCHEDULERS = ("effects-first", "random", "cx")
+
+
+def make_chooser(scn: Scenario, scheduler: str, seed: int) -> Chooser:
+    """The chooser a scheduler name stands for (SCHEDULERS)."""
+    if scheduler == "cx":
+        return cx_chooser(scn)
+    rng = random.Random(seed)
+    return effects_first_chooser(rng) if scheduler == "effects-first" else weighted_chooser(rng)
 
 
 def simulate(scn: Scenario, seed: int = 0, *, max_steps: int = DEFAULT_MAX_STEPS,
@@ -92,11 +156,9 @@ def simulate(scn: Scenario, seed: int = 0, *, max_steps: int = DEFAULT_MAX_STEPS
              budget: float | None = None) -> Run:
     """Run until the scenario ends, deadlocks, or a bound is hit: `time_bound` (scenario
     seconds, default the horizon), `max_steps` steps, or `budget` seconds of wall-clock time
-    (checked between steps).  `scheduler` is "random" (uniform over enabled steps) or
-    "effects-first"."""
-    rng = random.Random(seed)
-    choose = chooser or (effects_first_chooser(rng) if scheduler == "effects-first"
-                         else weighted_chooser(rng))
+    (checked between steps).  `scheduler` is "random" (uniform over enabled steps),
+    "effects-first", or "cx" (the CX's own conflict resolution; the seed is not used)."""
+    choose = chooser or make_chooser(scn, scheduler, seed)
     bound = scn.spec.horizon if time_bound is None else time_bound
     deadline = None if budget is None else time.monotonic() + budget
     s = start if start is not None else initial_state(scn)
