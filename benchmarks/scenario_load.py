@@ -2,7 +2,10 @@
 loader) against the Python definition it replaced (tests/reference/xenonite_py.py, removed after
 commit 4af1a7c; read back from git history, so this needs a clone with that commit), side by side
 in one run, interleaved, medians of 5.  Both the spec alone and spec + compile_scenario
-(which is shared, and dominates).
+(which is shared, and dominates).  Then the cost of the second reading by unified-planning
+(scenarios/up_check.py): in this process without the check, with it (its cache cleared
+before each load), and with it cached; and a whole fresh process loading the file, with and
+without the check (unified-planning's import included), medians of 5 each.
 
     .venv/bin/python benchmarks/scenario_load.py
 """
@@ -17,7 +20,9 @@ import time
 from pathlib import Path
 
 from promisecheck.model.scenario import compile_scenario
-from promisecheck.scenarios.xenonite import xenonite_spec
+from promisecheck.scenarios.loader import load
+from promisecheck.scenarios.up_check import up_read
+from promisecheck.scenarios.xenonite import xenonite_file, xenonite_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -65,5 +70,44 @@ def main(runs: int = 5) -> None:
           f"{med['file spec + compile'] / med['python spec + compile']:.3f}")
 
 
+PARAMS = {"configuration": "apr2022", "robots": 3, "containers": 5}
+
+
+def fresh_process(up_check: bool) -> float:
+    """Seconds for a new interpreter to import the loader and load Xenonite 3 × 5."""
+    code = ("from promisecheck.scenarios.loader import load\n"
+            f"load({xenonite_file()!r}, {PARAMS!r}, up_check={up_check})")
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], check=True)
+    return time.perf_counter() - t
+
+
+def cross_check_cost(runs: int = 5) -> None:
+    def uncached() -> None:
+        up_read.cache_clear()
+        load(xenonite_file(), PARAMS)
+    cases = {"file spec, no cross-check": lambda: load(xenonite_file(), PARAMS, up_check=False),
+             "file spec, cross-check": uncached,
+             "file spec, cross-check cached": lambda: load(xenonite_file(), PARAMS)}
+    procs = {"process, no cross-check": lambda: fresh_process(False),
+             "process, cross-check": lambda: fresh_process(True)}
+    times: dict[str, list[float]] = {k: [] for k in (*cases, *procs)}
+    for _ in range(runs):
+        for k, fn in cases.items():
+            times[k].append(seconds(fn))
+        for k, fn in procs.items():
+            times[k].append(fn())
+    med = {k: statistics.median(v) for k, v in times.items()}
+    for k, m in med.items():
+        print(f"{k:<30} median {m * 1000:9.2f} ms  over {runs} runs")
+    base = med["file spec, no cross-check"]
+    print(f"ratio with/without cross-check, in process:       {med['file spec, cross-check'] / base:.1f}")
+    print(f"ratio with/without cross-check, cached:           "
+          f"{med['file spec, cross-check cached'] / base:.2f}")
+    print(f"ratio with/without cross-check, fresh process:    "
+          f"{med['process, cross-check'] / med['process, no cross-check']:.2f}")
+
+
 if __name__ == "__main__":
     main()
+    cross_check_cost()

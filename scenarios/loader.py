@@ -28,6 +28,7 @@ from promisecheck.model.scenario import (
 from promisecheck.scenarios.macros import INT, Env, Value, expand, expand_one, whole
 from promisecheck.scenarios.pddl_domain import read_domain, read_problem, typed_list
 from promisecheck.scenarios.sexpr import Sx, read_file, to_text
+from promisecheck.scenarios.up_check import cross_check
 
 CLAUSES = ("domain", "problem", "parameter", "let", "objects", "local-predicates", "resources",
            "planner-prune",
@@ -72,9 +73,12 @@ def file_hash(paths: list[str]) -> str:
 
 
 def load(path: str, parameters: Mapping[str, object] | None = None, *,
-         promises: bool = True) -> Loaded:
+         promises: bool = True, up_check: bool = True) -> Loaded:
     """Load a scenario file with the given parameter values (others keep their defaults).
-    `promises=False` sets every lookahead to 0 (the paper's baseline without promises)."""
+    `promises=False` sets every lookahead to 0 (the paper's baseline without promises).
+    Once our reader has read everything, the domain and problem are read again by
+    unified-planning's reader and the two readings compared (`up_check.cross_check`;
+    `up_check=False` skips it, for measuring its cost)."""
     shown = os.path.relpath(path) if not os.path.isabs(path) else path
     forms = read_file(path, shown)
     top = _scenario_form(forms, shown)
@@ -82,6 +86,8 @@ def load(path: str, parameters: Mapping[str, object] | None = None, *,
     clauses, env, name, cat = _resolve(top, path, parameters or {}, files)
     b = _Builder(path, env, clauses)
     spec = b.build(name, promises)
+    if up_check:
+        cross_check(b.dom, b.problem)
     files += b.files
     b.positions.update({f"predicate {k}": v for k, v in b.dom.predicate_nodes.items()})
     return Loaded(spec, path, file_hash(files), dict(env.values), _catalogue(cat, env),
@@ -336,7 +342,7 @@ class _Builder:
             p = _relative(self.path, self.first["problem"], "problem")
             self.files.append(p)
             self.problem = read_problem(p, _shown(p))
-            pairs = self.problem.objects
+            pairs = list(self.problem.objects)   # a copy: the scenario's objects are added below
         else:
             self.problem = None
             pairs = []

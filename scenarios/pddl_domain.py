@@ -37,6 +37,8 @@ class PDomain:
     predicates: dict[str, tuple[str, ...]] = field(default_factory=dict)
     predicate_nodes: dict[str, Sx] = field(default_factory=dict)
     actions: dict[str, PAction] = field(default_factory=dict)
+    path: str = ""                                               # the file read
+    form: Sx | None = None                                       # its (define ...) form
 
     def is_subtype(self, t: str, of: str) -> bool:
         """`t` is `of` or below it in the type hierarchy (everything is an `object`)."""
@@ -93,7 +95,7 @@ def read_domain(path: str, shown: str) -> PDomain:
     head = top.items[1] if len(top.items) > 1 else top
     if head.head != "domain" or len(head.items) != 2:
         raise head.error("expected (domain NAME) after define")
-    dom = PDomain(shown, head.items[1].text)
+    dom = PDomain(shown, head.items[1].text, path=path, form=top)
     for sec in top.items[2:]:
         _section(dom, sec)
     return dom
@@ -222,6 +224,8 @@ def _duration(node: Sx | None, sec: Sx) -> float:
 class PProblem:
     objects: list[tuple[Sx, str]]
     init: list[Sx]
+    path: str = ""
+    form: Sx | None = None
 
 
 def read_problem(path: str, shown: str) -> PProblem:
@@ -237,4 +241,4 @@ def read_problem(path: str, shown: str) -> PProblem:
             objects += typed_list(sec, list(sec.items[1:]), False)
         elif sec.head == ":init":
             init += list(sec.items[1:])
-    return PProblem(objects, init)
+    return PProblem(objects, init, path, forms[0])

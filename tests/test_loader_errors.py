@@ -104,6 +104,8 @@ CASES = [
      '13:21: expected (at start F), (over all F) or (at end F)'),
     ('domain-parameters-not-a-list', D, 11, '(?r - robot ?from - place ?to - place)', '?r',
      '11:17: expected (?x - type ...)'),  # found by the fuzz: was a TypeError
+    ('domain-up-rejects-two-cases', D, 9, '(hand-free ?r - robot))', '(hand-free ?r - robot) (Hand-Free ?r - robot))',
+     "9:29: unified-planning's PDDL reader rejects this: Name hand-free already defined!"),  # ours reads two predicates, UP one name
 ]
 
 
