@@ -9,6 +9,7 @@ the claims.  Errors are one line naming the file or option, the line and what wa
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
 import math
 import statistics
@@ -819,6 +820,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"promisecheck: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_UNKNOWN
     except KeyboardInterrupt:
+        print("promisecheck: interrupted", file=sys.stderr)
+        return EXIT_UNKNOWN
+    except ctypes.ArgumentError as exc:   # a Ctrl-C inside a z3 call (proofs/verdict.py)
+        from promisecheck.proofs.verdict import interrupt_in_ctypes
+        if not interrupt_in_ctypes(exc):
+            raise
         print("promisecheck: interrupted", file=sys.stderr)
         return EXIT_UNKNOWN
     except BrokenPipeError:      # the reader went away (`| head`): the output was cut short

@@ -11,6 +11,7 @@ property becomes unknown with the reason "interrupted".
 """
 from __future__ import annotations
 
+import ctypes
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -33,6 +34,7 @@ from promisecheck.proofs.verdict import (
     Progress,
     Status,
     Verdict,
+    interrupt_in_ctypes,
 )
 from promisecheck.properties.claims import PROPERTIES
 
@@ -208,6 +210,10 @@ def bmc_system(system: SymbolicSystem, properties: tuple[str, ...], depth: int =
         run.unroll = Unrolling(system, solver)
         return _unroll(run, depth, progress)
     except KeyboardInterrupt:
+        return run.close_open(UNKNOWN, max(0, run.checked), INTERRUPTED)
+    except ctypes.ArgumentError as exc:   # a Ctrl-C inside a z3 call's argument conversion
+        if not interrupt_in_ctypes(exc):
+            raise
         return run.close_open(UNKNOWN, max(0, run.checked), INTERRUPTED)
     except BudgetExhausted as exc:
         return run.close_open(UNKNOWN, run.checked, str(exc))

@@ -17,6 +17,7 @@ depth k" says only that no lasso of at most k steps exists; the explicit engine
 """
 from __future__ import annotations
 
+import ctypes
 import time
 from typing import Callable
 
@@ -41,6 +42,7 @@ from promisecheck.proofs.verdict import (
     Counterexample,
     Progress,
     Verdict,
+    interrupt_in_ctypes,
 )
 from promisecheck.properties.liveness import LIVENESS
 
@@ -240,6 +242,10 @@ def check_liveness_bmc(scn: Scenario, properties: tuple[str, ...], depth: int,
             if not open_:
                 break
     except KeyboardInterrupt:
+        return close_open(UNKNOWN, reached, INTERRUPTED)
+    except ctypes.ArgumentError as exc:   # a Ctrl-C inside a z3 call's argument conversion
+        if not interrupt_in_ctypes(exc):
+            raise
         return close_open(UNKNOWN, reached, INTERRUPTED)
     except BudgetExhausted as exc:
         return close_open(UNKNOWN, reached, str(exc))

@@ -26,6 +26,13 @@ PROVED = Status.PROVED
 
 INTERRUPTED = "interrupted"
 """The reason of every verdict left open when the user interrupts a run (Ctrl-C)."""
+def interrupt_in_ctypes(exc: BaseException) -> bool:
+    """A Ctrl-C that arrived while ctypes was converting the arguments of a z3 call: ctypes
+    wraps the KeyboardInterrupt in an ArgumentError ("argument 2: <class 'KeyboardInterrupt'>")."""
+    import ctypes
+    return isinstance(exc, ctypes.ArgumentError) and "KeyboardInterrupt" in str(exc)
+
+
 INTERRUPT_REASONS = ("interrupted from keyboard", "interrupted", "canceled")
 """z3's reason_unknown() after a query was cancelled: by Ctrl-C, unless the caller's own time
 limit ran out (then the reason is "timeout", or "canceled" at the deadline)."""

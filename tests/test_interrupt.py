@@ -44,3 +44,28 @@ def test_sigint_during_bmc_prints_the_table_and_exits_unknown() -> None:
     rows = [ln for ln in out.splitlines() if ln.startswith("  ")]
     assert len(rows) == len(PROPERTIES) and all("interrupted" in r for r in rows), out
     assert "violated" not in out and "counterexample rejected" not in out, out
+
+
+def test_a_ctrl_c_wrapped_by_ctypes_is_an_interrupt(monkeypatch) -> None:
+    """A SIGINT that lands while ctypes converts a z3 call's arguments comes out as
+    ctypes.ArgumentError, not KeyboardInterrupt (seen once in four runs of the test above):
+    bmc treats it as the interrupt it is; any other ArgumentError is not swallowed."""
+    import ctypes
+
+    import pytest
+
+    from promisecheck.proofs import bmc as bmc_module
+    from promisecheck.proofs.verdict import INTERRUPTED, UNKNOWN
+    from promisecheck.scenarios.catalogue import entry
+
+    def interrupted(*_args, **_kw):
+        raise ctypes.ArgumentError("argument 2: <class 'KeyboardInterrupt'>: ")
+    monkeypatch.setattr(bmc_module.Unrolling, "check", interrupted)
+    got = bmc_module.bmc(entry("scenario1").scenario(), PROPERTIES, depth=3)
+    assert {(v.status, v.reason) for v in got.values()} == {(UNKNOWN, INTERRUPTED)}
+
+    def broken(*_args, **_kw):
+        raise ctypes.ArgumentError("argument 1: <class 'TypeError'>: wrong type")
+    monkeypatch.setattr(bmc_module.Unrolling, "check", broken)
+    with pytest.raises(ctypes.ArgumentError):
+        bmc_module.bmc(entry("scenario1").scenario(), PROPERTIES, depth=3)
