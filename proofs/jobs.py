@@ -17,7 +17,10 @@ from typing import Callable, Iterable
 
 from promisecheck.model.errors import InputError, PromisecheckError
 
-ENGINES = ("bmc", "kind", "pdr")
+ENGINES = ("bmc", "kind", "pdr", "swarm")
+SWARM_BUDGET = 120.0
+"""Seconds per sweep point of the swarm engine when the sweep gives no --budget (the swarm
+searches until its budget is spent or every property is violated)."""
 HOLDING = ("proved", "no counterexample up to depth")
 
 
@@ -73,6 +76,10 @@ def _verdicts(job: Job) -> dict:
     if job.engine == "bmc":
         from promisecheck.proofs.bmc import bmc
         out = bmc(scn, job.properties, job.depth, job.budget)
+    elif job.engine == "swarm":   # depth is the BMC bound k from each start state
+        from promisecheck.proofs.swarm import swarm
+        out = swarm(scn, job.properties, job.depth,
+                    SWARM_BUDGET if job.budget is None else job.budget)
     else:
         from promisecheck.proofs.unbounded import prove
         out = prove(scn, job.properties, job.engine, max_k=job.depth, budget=job.budget)

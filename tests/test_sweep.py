@@ -196,3 +196,16 @@ def test_an_interrupted_point_is_not_recorded_as_done(capsys, tmp_path, monkeypa
                        "--out", str(out))
     assert code == 2 and "interrupted" in err, (code, err)
     assert out.read_text() == "", out.read_text()
+
+
+def test_the_swarm_engine_sweeps_and_never_says_holds(capsys) -> None:
+    """Seeded deep search per point (issue 15 asked for it where BMC from the initial state
+    cannot reach): offsets 3 and 4 are violated (as BMC finds); at 5 the swarm finds nothing,
+    which is unknown, never a bounded "holds"."""
+    code, out, _ = run(capsys, "sweep", "promise-late", "--property", "promises_kept", "--depth",
+                       "6", "--engine", "swarm", "--budget", "20",
+                       "--param", "offset[START-MACHINE:0]=3..5")
+    rows = {ln.split()[0]: ln.split()[1] for ln in out.splitlines() if ln.startswith("offset")}
+    assert rows == {"offset[START-MACHINE:0]=3": "VIOLATED@13", "offset[START-MACHINE:0]=4":
+                    "VIOLATED@13", "offset[START-MACHINE:0]=5": "unknown"}, out
+    assert code != 0
