@@ -366,9 +366,9 @@ def _print_json(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...],
 
 def _check_engine_options(args: argparse.Namespace) -> None:
     """Options of the other engine are refused rather than silently ignored."""
-    if args.engine != "bmc":
+    if args.engine not in ("bmc", "auto"):
         _refuse_unless(args.solver is None,
-                       f"--solver applies to --engine bmc only, not {args.engine}")
+                       f"--solver applies to --engine bmc or auto only, not {args.engine}")
     if args.engine != "swarm":
         for opt in ("missions", "starts_per_mission"):
             _refuse_unless(getattr(args, opt) is None,
@@ -395,7 +395,7 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
         def decided(pr) -> None:
             print(f"decided {len(props) - len(pr.open)}/{len(props)}  {pr.seconds:7.1f} s  "
                   f"open: {', '.join(pr.open) or '-'}", file=sys.stderr, flush=True)
-        return portfolio(scn, props, args.depth, args.budget, "pdr", decided)
+        return portfolio(scn, props, args.depth, args.budget, "pdr", decided, args.solver)
     if args.engine in ("kind", "pdr"):
         from promisecheck.proofs.unbounded import prove
 
@@ -685,11 +685,13 @@ def _check_parser(sub) -> None:
                    help="bmc/bfs: the depth (default 30); kind: the largest k; swarm: BMC steps "
                         f"from each start state (default {SWARM_K})")
     p.add_argument("--budget", type=_seconds, default=None, help="time budget in seconds")
-    p.add_argument("--engine", choices=("bmc", "bfs", "kind", "pdr", "auto", "swarm"), default="bmc",
-                   help="bmc: bounded SMT (default); bfs: explicit-state search, small scenarios "
-                        "only; kind: k-induction up to k = --depth; pdr: IC3/PDR (z3 Spacer). "
-                        "kind and pdr prove for all depths, with certificates re-checked by z3 "
-                        "and yices; auto: bmc and pdr side by side, the first definitive answer; "
+    p.add_argument("--engine", choices=("bmc", "bfs", "kind", "pdr", "auto", "swarm"), default="auto",
+                   help="auto (default): bmc and pdr side by side in two processes, per property "
+                        "the first definitive answer (without --budget the prover gets 30 s, or "
+                        "as long as bmc took, after bmc is done); bmc: bounded SMT; bfs: "
+                        "explicit-state search, small scenarios only; kind: k-induction up to k = "
+                        "--depth; pdr: IC3/PDR (z3 Spacer). kind and pdr prove for all depths, "
+                        "with certificates re-checked by z3 and yices; "
                         "swarm: BMC for --depth steps from states along many simulated missions "
                         "(finds deep violations, proves nothing)")
     p.add_argument("--certificates", default=None, metavar="DIR",

@@ -18,16 +18,33 @@ from typing import Callable
 from promisecheck.model.scenario import Scenario
 from promisecheck.proofs.certificate import Certificate, invariant_smt2, read_invariant
 from promisecheck.proofs.system import ScenarioSystem
-from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, PROVED, UNKNOWN, VIOLATED, Progress, Verdict
+from promisecheck.proofs.verdict import (
+    HOLDS_TO_DEPTH,
+    INTERRUPTED,
+    PROVED,
+    UNKNOWN,
+    VIOLATED,
+    Progress,
+    Verdict,
+)
 
 GRACE_S = 10.0
 """How long past the budget the portfolio waits for an engine's last answer."""
+PROVER_AFTER_BMC_S = 60.0
+"""Without a budget: once BMC has answered every property, the prover gets this long, or as
+long again as BMC took if that is more, before the open properties keep BMC's verdict.  With
+a budget the prover may use all of it."""
+PROVER_SHARE_S = 20.0
+"""Without a budget: seconds the prover spends on one property before it moves on."""
+HARD_TO_PROVE = ("deadlock_freedom", "promises_kept", "promises_achieved")
+"""Properties the prover has never proved on the catalogue or Xenonite (docs/results.md): it
+tries them last, so that the others get its time first."""
 
 
 def _bmc_job(scn: Scenario, props: tuple[str, ...], depth: int, budget: float | None,
-             out: mp.Queue) -> None:
-    from promisecheck.proofs.bmc import bmc
-    for name, v in bmc(scn, props, depth, budget).items():
+             out: mp.Queue, solver: str | None = None) -> None:
+    from promisecheck.proofs.bmc import SOLVERS, bmc
+    for name, v in bmc(scn, props, depth, budget, solver=solver or SOLVERS[0]).items():
         out.put(("bmc", name, v, None))
     out.put(("bmc", None, None, None))
 
@@ -37,8 +54,10 @@ def _prover_job(scn: Scenario, props: tuple[str, ...], engine: str, budget: floa
     from promisecheck.proofs.unbounded import prove
     system = ScenarioSystem(scn)
     deadline = None if budget is None else time.monotonic() + budget
+    props = tuple(sorted(props, key=lambda n: n in HARD_TO_PROVE))   # stable: easy ones first
     for i, name in enumerate(props):
-        share = None if deadline is None else max(0.5, (deadline - time.monotonic()) / (len(props) - i))
+        share = (PROVER_SHARE_S if deadline is None
+                 else max(0.5, (deadline - time.monotonic()) / (len(props) - i)))
         v = prove(scn, (name,), engine, budget=share)[name]
         cert = v.certificate
         text = None if cert is None else (invariant_smt2(system, cert.invariant), cert.k,
@@ -48,19 +67,22 @@ def _prover_job(scn: Scenario, props: tuple[str, ...], engine: str, budget: floa
 
 
 def portfolio(scn: Scenario, props: tuple[str, ...], depth: int, budget: float | None,
-              prover: str = "pdr", progress: Callable[[Progress], None] | None = None
-              ) -> dict[str, Verdict]:
+              prover: str = "pdr", progress: Callable[[Progress], None] | None = None,
+              solver: str | None = None) -> dict[str, Verdict]:
     """Run BMC to `depth` and `prover` on every property at once; see the module docstring."""
     ctx = mp.get_context("fork")
     out: mp.Queue = ctx.Queue()
-    jobs = [ctx.Process(target=_bmc_job, args=(scn, props, depth, budget, out), daemon=True),
+    jobs = [ctx.Process(target=_bmc_job, args=(scn, props, depth, budget, out, solver),
+                        daemon=True),
             ctx.Process(target=_prover_job, args=(scn, props, prover, budget, out), daemon=True)]
-    for j in jobs:
-        j.start()
     start, done = time.monotonic(), 0
     stop = None if budget is None else start + budget + GRACE_S
     got: dict[str, dict[str, Verdict]] = {n: {} for n in props}
     try:
+        for j in jobs:
+            j.start()
+        if progress:
+            progress(Progress(0, time.monotonic() - start, list(props)))
         while done < len(jobs) and not all(_decided(got[n]) for n in props):
             if stop is not None and time.monotonic() > stop:
                 break
@@ -72,16 +94,23 @@ def portfolio(scn: Scenario, props: tuple[str, ...], depth: int, budget: float |
                 continue
             if name is None:
                 done += 1
+                if engine == "bmc" and budget is None:   # the prover's grace starts now
+                    stop = time.monotonic() + max(PROVER_AFTER_BMC_S, time.monotonic() - start)
                 continue
             got[name][engine] = _with_certificate(scn, v, text)
             if progress:
                 progress(Progress(v.depth, time.monotonic() - start,
                                   [n for n in props if not _decided(got[n])]))
+    except KeyboardInterrupt:   # what was answered stays; the rest is interrupted
+        return {n: _best(n, got[n]) if _decided(got[n]) else
+                Verdict(n, UNKNOWN, max([v.depth for v in got[n].values()] + [0]), INTERRUPTED)
+                for n in props}
     finally:
         for j in jobs:
-            if j.is_alive():
+            if j.pid is not None and j.is_alive():
                 j.terminate()
-            j.join(5)
+            if j.pid is not None:
+                j.join(5)
     return {n: _best(n, got[n]) for n in props}
 
 

@@ -47,6 +47,6 @@ def test_a_system_without_named_variables_is_refused():
 
 
 def test_the_cli_takes_the_solver(capsys):
-    assert main(["check", "bug-reject-to-formulated", "--property", "lifecycle_legal",
+    assert main(["check", "--engine", "bmc", "bug-reject-to-formulated", "--property", "lifecycle_legal",
                  "--depth", "12", "--solver", "fresh-yices"]) == 1
     assert "violated" in capsys.readouterr().out

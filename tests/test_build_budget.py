@@ -36,7 +36,7 @@ def test_the_budget_covers_compiling_the_scenario(capsys):
     """A budget smaller than the scenario's compile time ends every property as unknown,
     saying so, and the long compile is reported: nothing runs outside the budget unannounced."""
     from promisecheck.cli.main import main
-    assert main(["check", "xenonite", "--robots", "3", "--containers", "5", "--depth", "3",
+    assert main(["check", "--engine", "bmc", "xenonite", "--robots", "3", "--containers", "5", "--depth", "3",
                  "--budget", "0.01"]) == 2
     out = capsys.readouterr()
     assert "compiled xenonite in" in out.err, out.err

@@ -109,7 +109,7 @@ def test_catalogue_scenarios_refuse_xenonite_sizes(capsys, command, option) -> N
 
 
 def test_xenonite_accepts_its_sizes(capsys) -> None:
-    code, out, err = run(capsys, "check", "xenonite", "--robots", "1", "--containers", "1",
+    code, out, err = run(capsys, "check", "--engine", "bmc", "xenonite", "--robots", "1", "--containers", "1",
                          "--depth", "0", "--property", "lifecycle_legal")
     assert code == 0, (code, out[-300:], err[-300:])
 
@@ -145,7 +145,7 @@ def test_unwritable_output_paths_are_refused_before_the_run(tmp_path, capsys, op
     (no progress line, no verdict), and no folder was created."""
     folder = {"proc": Path("/proc/no-such-dir"), "file": _through_a_file(tmp_path),
               "missing": tmp_path / "a" / "b"}[where]
-    code, out, err = run(capsys, "check", "bug-take-delayed-resource", "--depth", "10",
+    code, out, err = run(capsys, "check", "--engine", "bmc", "bug-take-delayed-resource", "--depth", "10",
                          option, str(folder / name))
     assert code == BAD_INPUT and out == "" and "depth" not in err, (code, out[-200:], err)
     assert str(folder / name) in err and "Traceback" not in err, err
@@ -159,7 +159,7 @@ def test_paths_directly_under_proc_are_refused(capsys, path) -> None:
 
 
 def test_a_timeline_that_is_not_png_is_refused_before_the_run(capsys) -> None:
-    code, out, err = run(capsys, "check", "bug-take-delayed-resource", "--depth", "10",
+    code, out, err = run(capsys, "check", "--engine", "bmc", "bug-take-delayed-resource", "--depth", "10",
                          "--timeline", "x.txt")
     assert code == BAD_INPUT and out == "" and ".png" in err, (code, out[-200:], err)
 
@@ -199,7 +199,7 @@ def test_pddl_creates_only_the_last_folder_and_names_force(tmp_path, capsys) -> 
 
 def test_nothing_to_write_is_said(tmp_path, capsys) -> None:
     trace, png = tmp_path / "t.itf.json", tmp_path / "t.png"
-    code, out, _ = run(capsys, "check", "scenario1", "--depth", "2", "--trace", str(trace),
+    code, out, _ = run(capsys, "check", "--engine", "bmc", "scenario1", "--depth", "2", "--trace", str(trace),
                        "--timeline", str(png))
     assert code == 0, (code, out)
     assert f"nothing written to {trace}" in out and f"nothing written to {png}" in out, out
@@ -210,7 +210,7 @@ def test_check_writes_trace_and_timeline_without_warnings(tmp_path, capsys) -> N
     trace, png = tmp_path / "t.itf.json", tmp_path / "t.png"
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        code, out, err = run(capsys, "check", "bug-take-delayed-resource", "--depth", "12",
+        code, out, err = run(capsys, "check", "--engine", "bmc", "bug-take-delayed-resource", "--depth", "12",
                              "--trace", str(trace), "--timeline", str(png))
     assert code == 1, (code, err[-300:])
     assert json.loads(trace.read_text())["#meta"]["source"] == "promisecheck"
@@ -224,7 +224,8 @@ def test_check_and_finding_report_through_one_function(tmp_path, capsys, monkeyp
     seen = []
     monkeypatch.setattr(cli, "report_violation",
                         lambda shown, outputs, sa, **kw: seen.append((shown.property, outputs)))
-    run(capsys, "check", "bug-take-delayed-resource", "--depth", "12")   # per-mutex answers
+    run(capsys, "check", "--engine", "bmc", "bug-take-delayed-resource", "--depth",
+        "12")   # per-mutex answers
     run(capsys, "finding", "xenonite-deliver-filled-late", "--trace", str(tmp_path / "f.json"))
     got = [p for p, _ in seen]
     assert got == ["resources_held_exclusively", "promises_kept"], got

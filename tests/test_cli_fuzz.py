@@ -118,7 +118,8 @@ def check_argv(draw, root: Path, scenarios: tuple[str, ...] = SMALL) -> list[str
                "--max-states": st.sampled_from(("1", "50", "100000") + ODD),
                "--trace": output_paths(root, ".itf.json"),
                "--timeline": output_paths(root, ".png")}
-    return ["check", scenario, "--depth", depth, *_flags(draw, options)]
+    # bmc unless a drawn --engine overrides it (the default, auto, waits for its prover)
+    return ["check", scenario, "--engine", "bmc", "--depth", depth, *_flags(draw, options)]
 
 
 @st.composite

@@ -105,7 +105,8 @@ def test_cli_formula_answers_json() -> None:
 
 def test_cli_check_exit_codes_and_trace(tmp_path) -> None:
     trace = tmp_path / "cx.itf.json"
-    out = _cli("check", "bug-take-delayed-resource", "--depth", "12", "--trace", str(trace))
+    out = _cli("check", "--engine", "bmc", "bug-take-delayed-resource", "--depth", "12",
+               "--trace", str(trace))
     assert out.returncode == 1, (out.returncode, out.stderr[-500:])
     assert "resources_held_exclusively" in out.stdout and trace.exists()
     rep = _cli("replay", str(trace))

@@ -38,7 +38,8 @@ def _interrupt_after(argv: list[str], line: str, limit: float = 120.0
 
 def test_sigint_during_bmc_prints_the_table_and_exits_unknown() -> None:
     code, out, err = _interrupt_after(
-        ["check", "xenonite", "--robots", "2", "--containers", "2", "--depth", "30"], "depth   2")
+        ["check", "--engine", "bmc", "xenonite", "--robots", "2", "--containers", "2", "--depth",
+         "30"], "depth   2")
     assert "Traceback" not in err, err[-2000:]
     assert code == 2, (code, out[-1000:], err[-1000:])
     rows = [ln for ln in out.splitlines() if ln.startswith("  ")]
@@ -69,3 +70,14 @@ def test_a_ctrl_c_wrapped_by_ctypes_is_an_interrupt(monkeypatch) -> None:
     monkeypatch.setattr(bmc_module.Unrolling, "check", broken)
     with pytest.raises(ctypes.ArgumentError):
         bmc_module.bmc(entry("scenario1").scenario(), PROPERTIES, depth=3)
+
+
+def test_sigint_during_auto_prints_the_table_and_exits_unknown() -> None:
+    """The default engine (auto: two processes): Ctrl-C to the command ends both, prints
+    every property as interrupted (none was decided this early) and exits 2."""
+    code, out, err = _interrupt_after(
+        ["check", "xenonite", "--robots", "2", "--containers", "2", "--depth", "30"], "decided 0/")
+    assert "Traceback" not in err, err[-2000:]
+    assert code == 2, (code, out[-1000:], err[-1000:])
+    rows = [ln for ln in out.splitlines() if ln.startswith("  ")]
+    assert len(rows) == len(PROPERTIES) and all("interrupted" in r for r in rows), out

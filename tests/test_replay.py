@@ -28,7 +28,7 @@ REPLAY_EXITS = {OK, BAD_INPUT, REJECTED}
 def trace_doc(tmp_path_factory) -> dict:
     """A real counterexample, as `check --trace` writes it."""
     path = tmp_path_factory.mktemp("trace") / "cx.itf.json"
-    code = main(["check", "bug-take-delayed-resource", "--depth", "12",
+    code = main(["check", "--engine", "bmc", "bug-take-delayed-resource", "--depth", "12",
                  "--property", "resources_held_exclusively", "--trace", str(path)])
     assert code == 1 and path.exists(), code
     return json.loads(path.read_text())

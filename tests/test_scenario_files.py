@@ -110,7 +110,7 @@ def test_new_then_check_in_an_empty_folder(tmp_path, capsys):
     os.chdir(tmp_path)
     assert main(["new", "mine.cx"]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine-domain.pddl", "mine.cx"]
-    assert main(["check", "mine.cx", "--depth", "5"]) == 0
+    assert main(["check", "--engine", "bmc", "mine.cx", "--depth", "5"]) == 0
     before = (tmp_path / "mine.cx").read_bytes()
     capsys.readouterr()
     assert main(["new", "mine.cx"]) == 3
@@ -132,7 +132,7 @@ def test_trace_names_the_file_and_replay_notices_a_change(tmp_path, capsys):
     shutil.copytree(Path(xenonite_file()).parent, tmp_path / "files")
     scen = str(tmp_path / "files" / "catalogue" / "promise-late.cx")
     trace = str(tmp_path / "t.json")
-    assert main(["check", scen, "--depth", "14", "--property", "promises_kept",
+    assert main(["check", "--engine", "bmc", scen, "--depth", "14", "--property", "promises_kept",
                  "--trace", trace]) == 1
     meta = json.loads(Path(trace).read_text())["#meta"]["scenario_args"]
     assert meta["scenario_file"] == os.path.abspath(scen), meta

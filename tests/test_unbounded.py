@@ -59,7 +59,8 @@ def test_certify_round_trip_and_tampering(tmp_path, capsys):
 
 
 def test_check_json_is_one_object_per_property(capsys):
-    assert main(["check", "scenario1", "--depth", "3", "--json", "--property", "deadlock_freedom",
+    assert main(["check", "--engine", "bmc", "scenario1", "--depth", "3", "--json", "--property",
+                 "deadlock_freedom",
                  "--property", "lifecycle_legal"]) == 0
     rows = [json.loads(line) for line in capsys.readouterr().out.splitlines() if line.startswith("{")]
     assert [(r["property"], r["verdict"], r["depth"]) for r in rows] == [
@@ -101,3 +102,12 @@ def test_houdini_keeps_only_inductive_lemmas():
         kept = {n for n, _ in houdini(system, candidates(system.enc))}
         table = {n for n, _ in lock_table(system.enc)}
         assert (table <= kept) == survives, (name, table - kept)
+
+
+def test_auto_is_the_default_and_stops_at_the_first_definitive_answer(capsys):
+    """No --engine: BMC and the prover side by side; BMC's replayed violation decides, so
+    the run ends without waiting for the prover."""
+    assert main(["check", "bug-reject-to-formulated", "--property", "lifecycle_legal",
+                 "--depth", "12"]) == 1
+    out = capsys.readouterr().out
+    assert "(engine auto," in out and "lifecycle_legal" in out and "violated at depth" in out, out
