@@ -34,13 +34,11 @@ from promisecheck.proofs.bmc import BudgetExhausted, build_watch
 from promisecheck.proofs.lasso import lasso_violation
 from promisecheck.proofs.replay import replay_steps
 from promisecheck.proofs.verdict import (
-    HOLDS_TO_DEPTH,
     INTERRUPT_REASONS,
     INTERRUPTED,
-    UNKNOWN,
-    VIOLATED,
     Counterexample,
     Progress,
+    Status,
     Verdict,
     interrupt_in_ctypes,
 )
@@ -218,7 +216,7 @@ def check_liveness_bmc(scn: Scenario, properties: tuple[str, ...], depth: int,
             for name in list(open_):
                 left = None if budget is None else budget - (time.monotonic() - t0)
                 if left is not None and left <= 0:
-                    return close_open(UNKNOWN, reached, f"time budget of {budget:g} s ran out")
+                    return close_open(Status.UNKNOWN, reached, f"time budget of {budget:g} s ran out")
                 if left is not None:
                     solver.set("timeout", max(1, int(left * 1000)))
                 bad, loops = lassos.lasso(name, k)
@@ -228,8 +226,8 @@ def check_liveness_bmc(scn: Scenario, properties: tuple[str, ...], depth: int,
                 if res == z3.unknown:
                     reason = solver.reason_unknown()
                     if reason in INTERRUPT_REASONS and (budget is None or left > 0.05):
-                        return close_open(UNKNOWN, reached, INTERRUPTED)
-                    out[name] = Verdict(name, UNKNOWN, max(0, k - 1),
+                        return close_open(Status.UNKNOWN, reached, INTERRUPTED)
+                    out[name] = Verdict(name, Status.UNKNOWN, max(0, k - 1),
                                         f"time budget of {budget:g} s ran out" if budget
                                         else f"z3: {reason}", seconds=time.monotonic() - t0)
                     open_.remove(name)
@@ -242,14 +240,14 @@ def check_liveness_bmc(scn: Scenario, properties: tuple[str, ...], depth: int,
             if not open_:
                 break
     except KeyboardInterrupt:
-        return close_open(UNKNOWN, reached, INTERRUPTED)
+        return close_open(Status.UNKNOWN, reached, INTERRUPTED)
     except ctypes.ArgumentError as exc:   # a Ctrl-C inside a z3 call's argument conversion
         if not interrupt_in_ctypes(exc):
             raise
-        return close_open(UNKNOWN, reached, INTERRUPTED)
+        return close_open(Status.UNKNOWN, reached, INTERRUPTED)
     except BudgetExhausted as exc:
-        return close_open(UNKNOWN, reached, str(exc))
-    return close_open(HOLDS_TO_DEPTH, depth)
+        return close_open(Status.UNKNOWN, reached, str(exc))
+    return close_open(Status.HOLDS_TO_DEPTH, depth)
 
 
 def _decoded(enc: Encoding, scn: Scenario, name: str, model: z3.ModelRef, k: int,
@@ -261,17 +259,17 @@ def _decoded(enc: Encoding, scn: Scenario, name: str, model: z3.ModelRef, k: int
         steps = [enc.decode_step(model, t) for t in range(k)]
         states = [decode_state(enc.lay, model_values(enc.sv(t), model)) for t in range(k + 1)]
     except (PromisecheckError, ValueError, KeyError, IndexError) as exc:
-        return Verdict(name, UNKNOWN, max(0, k - 1), f"lasso rejected: the model does not decode "
+        return Verdict(name, Status.UNKNOWN, max(0, k - 1), f"lasso rejected: the model does not decode "
                        f"({exc})", seconds=seconds)
     run = replay_steps(scn, steps)
     if run.mismatch or run.states != states:
         why = run.mismatch or "the replayed states differ from the decoded ones"
-        return Verdict(name, UNKNOWN, max(0, k - 1), f"lasso rejected: {why}", seconds=seconds)
+        return Verdict(name, Status.UNKNOWN, max(0, k - 1), f"lasso rejected: {why}", seconds=seconds)
     msg, why = lasso_violation(scn, name, run.states, run.steps, loop)
     if msg is None:
-        return Verdict(name, UNKNOWN, max(0, k - 1), f"lasso rejected: {why}", seconds=seconds)
+        return Verdict(name, Status.UNKNOWN, max(0, k - 1), f"lasso rejected: {why}", seconds=seconds)
     text = f"{msg} (lasso: the last state returns to state {loop})"
-    return Verdict(name, VIOLATED, k, text, Counterexample(name, run.steps, run.states, text, loop),
+    return Verdict(name, Status.VIOLATED, k, text, Counterexample(name, run.steps, run.states, text, loop),
                    seconds=seconds)
 
 
