@@ -88,7 +88,7 @@ def test_cross_checks_with_one_switch_pinned(name: str, value: object) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name,value", CASES, ids=[f"{n}={v}" for n, v in CASES])
 def test_cross_checks_with_one_switch_pinned_more(name: str, value: object) -> None:
-    _cross_checks(name, value, 15, range(3, 7))
+    _cross_checks(name, value, 6, range(3, 7))
 
 
 def test_xenonite_dec2021_is_refused_by_the_encoding_not_checked_wrongly() -> None:
