@@ -105,6 +105,8 @@ def _scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
         opts = replace(opts, pending_timeout=timeout)
     if getattr(args, "semantics", None):
         opts = replace(opts, semantics=args.semantics)
+    if getattr(args, "til_planning", False):
+        opts = replace(opts, til_planning=True)
     if getattr(args, "may_stall", None):
         spec = _with_stalls(spec, args.may_stall)
     return compile_scenario(replace(spec, options=opts))
@@ -137,6 +139,9 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
                    help="xenonite, or a file that declares it (default 5)")
     p.add_argument("--semantics", choices=("cx", "paper"), default=None,
                    help="named semantics (default: cx, what the CX code does)")
+    p.add_argument("--til-planning", action="store_true", default=None,
+                   help="a plan that another promise's timed initial literal breaks fails "
+                   "planning (docs/cx.md §9.3)")
 
 
 # ------------------------------------------------------------------------------------ simulate

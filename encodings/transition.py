@@ -592,12 +592,13 @@ class Encoding:
         return u
 
     def _commit_plan(self, v: StateVars, a: int, slot, u: Writes) -> None:
-        """The first plan-library entry whose `when` holds (executive.choose_plan); with none,
-        planning fails: FINISHED FAILED."""
+        """The first plan-library entry whose `when` holds and that no TIL breaks
+        (executive.choose_plan); with none, planning fails: FINISHED FAILED."""
         val = self.atom_value(v, a)
         ok, variant = z3.BoolVal(False), self.small(0, v.variant[a])
         for vi, plan in reversed(list(enumerate(slot.plans))):
             when = z3.BoolVal(True) if plan.when is None else z3_holds(plan.when, val)
+            when = z3.And(when, z3.Not(self.til_breaks(v, a, plan)))
             variant = z3.If(when, self.small(vi, v.variant[a]), variant)
             ok = z3.Or(when, ok)
         u[v.variant[a]] = z3.If(ok, variant, self.small(self.w.no_plan, v.variant[a]))
@@ -605,6 +606,20 @@ class Encoding:
                               self.small(int(Mode.FINISHED), v.gmode[a]))
         u[v.gout[a]] = z3.If(ok, self.small(int(Outcome.UNKNOWN), v.gout[a]),
                              self.small(int(Outcome.FAILED), v.gout[a]))
+
+    def til_breaks(self, v: StateVars, a: int, plan) -> z3.BoolRef:
+        """executive.til_breaks: a promise agent a sees (promises_for, the TILs of its
+        planning problem) has the complement of a needed literal at valid-at ≤ now + deadline
+        (model/til.py).  valid-at < now (a stalled promiser's) is due, so it breaks too."""
+        out = []
+        for atom, positive, deadline in plan.til_needs:
+            for zp in self.promises_for(v, a)(atom):
+                if zp.negated != positive:
+                    continue
+                soon = (z3.BoolVal(True) if deadline >= 1 << self.w.time
+                        else z3.ULE(zp.valid_at - v.now, self.small(deadline, self.w.time)))
+                out.append(z3.And(zp.present, z3.Or(z3.ULT(zp.valid_at, v.now), soon)))
+        return _or(out)
 
     def slot_needs(self, v: StateVars, b: int, r: str) -> z3.BoolRef:
         """b's goal slot is one whose goal class needs resource r."""

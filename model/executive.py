@@ -14,6 +14,7 @@ from promisecheck.model.errors import IllegalStep
 from promisecheck.model.formula import Atom, Promised, PromiseView, formulable, holds, promised_times
 from promisecheck.model.scenario import (
     ActionInstance,
+    Plan,
     Scenario,
     Slot,
     promise_token,
@@ -30,6 +31,7 @@ from promisecheck.model.state import (
     Step,
 )
 from promisecheck.model.steps import BY_NAME, PROGRESS_STEPS, STEPS, StepKind
+from promisecheck.model.til import contradicts
 
 # --------------------------------------------------------------------------------------------
 # Views: facts and promises as an agent sees them
@@ -185,12 +187,24 @@ def required_resources(scn: Scenario, slot: Slot, delayed: frozenset[str]) -> fr
 
 
 def choose_plan(scn: Scenario, s: State, a: int, slot: Slot) -> int:
-    """The first plan-library entry whose `when` holds; -1 if none (planning fails)."""
+    """The first plan-library entry whose `when` holds and (with `til_planning`) that no
+    visible promise's TIL breaks; -1 if none (planning fails)."""
     facts = view(scn, s, a)
     for i, plan in enumerate(slot.plans):
-        if plan.when is None or holds(plan.when, facts):
+        if (plan.when is None or holds(plan.when, facts)) and not til_breaks(scn, s, a, plan):
             return i
     return -1
+
+
+def til_breaks(scn: Scenario, s: State, a: int, plan: Plan) -> bool:
+    """Some promise agent `a` knows (exactly those planning/pddl.py exports as TILs) promises
+    the complement of a literal the plan needs before its deadline (model/til.py,
+    docs/cx.md §9.3).  Empty `til_needs` (the option off, or a fixed plan): never."""
+    if not plan.til_needs:
+        return False
+    known = visible_promises(scn, s, a)
+    return any(contradicts(n, p.atom, p.negated, p.valid_at, s.now)
+               for n in plan.til_needs for p in known)
 
 
 Expander = Callable[[Scenario, State, int, int], "tuple[ActionInstance, ...] | None"]

@@ -139,6 +139,7 @@ class Options:
     reformulate_after: int = 1          # MAINTAIN frequency: strictly more than this many s
     locks: LockProtocol = "per-mutex"   # one request and answer per mutex (CX) | all at once
     promise_expiry: PromiseExpiry = "by-promiser"  # only the promiser removes its promises (CX)
+    til_planning: bool = False          # plans a promise's TIL breaks fail planning (cx.md §9.3)
     bug_promises_at_formulation: bool = False
     bug_keep_locks_on_failure: bool = False
     bug_keep_promises_on_failure: bool = False
@@ -202,6 +203,7 @@ class PromiseTemplate:
 class Plan:
     when: GNode | None
     actions: tuple[ActionInstance, ...]
+    til_needs: tuple = ()   # model/til.py: what a planner's TILs may break (til_planning only)
 
 
 @dataclass(frozen=True)
@@ -432,13 +434,24 @@ def _make_slot(spec: ScenarioSpec, g: GoalClassSpec, b: dict[str, str], agent: i
         if when is not None and _static_false(when if isinstance(when, GAnd) else GAnd((when,)),
                                               static_preds, static):
             continue
-        plans.append(Plan(when, acts))
+        plans.append(Plan(when, acts, _til_needs(spec, g, acts, objects)))
     args = tuple(sorted(b.items(), key=lambda kv: [p for p, _ in g.params].index(kv[0])
                         if kv[0] in [p for p, _ in g.params] else 99))
     shown = [v for k, v in args if k not in dict(g.constants) and k != g.robot_param]
     label = f"{g.name}({','.join(shown)})" if shown else g.name
     return Slot(index, agent, g.name, g.family, args, pre, binding, g.lookahead, resources,
                 promises, tuple(plans), label)
+
+
+def _til_needs(spec: ScenarioSpec, g: GoalClassSpec, acts: tuple[ActionInstance, ...],
+               objects: Mapping[str, Sequence[str]]) -> tuple:
+    """The plan's TIL needs (model/til.py), only with `til_planning` and only for a class a
+    planner expands (one with an objective; a fixed plan such as START-MACHINE's is no
+    planner call, so TILs cannot break it)."""
+    if not spec.options.til_planning or g.objective is None:
+        return ()
+    from promisecheck.model.til import plan_needs
+    return plan_needs(acts, {a.name: a for a in spec.actions}, objects)
 
 
 def instantiate_action(scn: Scenario, name: str, args: Sequence[str]) -> ActionInstance:

@@ -752,7 +752,8 @@ class _Builder:
             h = o.head
             if h == "semantics" and len(o.items) == 2 and o.items[1].text in ("cx", "paper"):
                 kw["semantics"] = o.items[1].text
-            elif h in ("replicate-promises", "promise-resources") and len(o.items) == 2 \
+            elif h in ("replicate-promises", "promise-resources", "til-planning") \
+                    and len(o.items) == 2 \
                     and o.items[1].text in ("yes", "no"):
                 kw[h.replace("-", "_")] = o.items[1].text == "yes"
             elif h == "locks" and len(o.items) == 2 and o.items[1].text in ("per-mutex", "atomic"):
@@ -771,7 +772,8 @@ class _Builder:
                     kw["bug_" + b.text.replace("-", "_")] = True
             else:
                 raise o.error("expected (semantics cx|paper), (replicate-promises yes|no), "
-                              "(promise-resources yes|no), (locks per-mutex|atomic), "
+                              "(promise-resources yes|no), (til-planning yes|no), "
+                              "(locks per-mutex|atomic), "
                               "(promise-expiry by-promiser|global), (pending-timeout S|none) or "
                               "(planted-bug NAME...)")
         return Options(**kw)

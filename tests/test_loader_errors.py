@@ -75,7 +75,7 @@ CASES = [
     ('negative-pending-timeout', S, 20, '(pending-timeout 30)', '(pending-timeout -3)',
      '20:29: expected a pending timeout in seconds >= 0, got -3'),
     ('unknown-semantics', S, 20, '(pending-timeout 30)', '(semantics fancy)',
-     '20:12: expected (semantics cx|paper), (replicate-promises yes|no), (promise-resources yes|no), (locks per-mutex|atomic), (promise-expiry by-promiser|global), (pending-timeout S|none) or (planted-bug NAME...)'),
+     '20:12: expected (semantics cx|paper), (replicate-promises yes|no), (promise-resources yes|no), (til-planning yes|no), (locks per-mutex|atomic), (promise-expiry by-promiser|global), (pending-timeout S|none) or (planted-bug NAME...)'),
     ('promise-without-offset', S, 17, ' (offset 12)', '',
      '17:5: expected (offset N) in the promise of goal class BRING-PART'),
     ('no-precondition', S, 13, '(precondition (and (robot-at ?r SHELF) (part-at ?x SHELF) (hand-free ?r)))', '',

@@ -41,6 +41,7 @@ SWITCHES: dict[str, tuple[object, ...]] = {
     "pending_timeout": (None, 3),
     "locks": ("per-mutex", "atomic"),
     "promise_expiry": ("by-promiser", "global"),
+    "til_planning": (False, True),   # plans broken by a promise's TIL fail planning
 }
 CASES = [(name, value) for name, values in SWITCHES.items() for value in values]
 
