@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 from hypothesis.errors import NoSuchExample
 from test_formula import GOALS, NOW, STATIC_CASES, active_views, ground_formulas, worlds
 from test_formula_z3 import py_view, z3_view
+from test_til_planning import door
 
 from promisecheck.encodings import formula_z3, layout, transition
 from promisecheck.model import executive, formula, simulate
@@ -45,10 +46,17 @@ handover scenarios carry one): a start-machine that may fail; CleanMachine needi
 R2D2 takes M1 over from WALL-E by the PROMISE-M1 handover in every run."""
 
 
+BUILT: dict[str, Callable[[], Scenario]] = {"til-door": lambda: door(5)}
+"""Scenarios built in Python: the door of tests/test_til_planning.py with Options.til_planning
+and the promise exactly at the boundary (B's PASS fails planning iff A dispatched first)."""
+
+
 def scenario(key: str) -> Scenario:
-    """A catalogue entry by name, or one of EXTRA."""
+    """A catalogue entry by name, or one of EXTRA or BUILT."""
     if key in EXTRA:
         return compile_scenario(mini_spec(key, EXTRA[key]))
+    if key in BUILT:
+        return BUILT[key]()
     return entry(key).scenario()
 
 

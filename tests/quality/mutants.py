@@ -212,6 +212,15 @@ MUTANTS: tuple[Mutant, ...] = (
            f"{ENC}.effect_reject_lock",
            edited(f"{ENC}.effect_reject_lock", "u[v.lrej[a]] = True", "u[v.lrej[a]] = v.lrej[a]"),
            "one_step_agreement", ("mutual-rejection", SEEDS, 30)),
+    Mutant("til-deadline-exclusive", "a TIL exactly at a condition's deadline no longer "
+           "breaks the plan (valid-at < now + deadline for <=)", f"{EX}.contradicts",
+           edited("promisecheck.model.til.contradicts", "valid_at - now <= deadline",
+                  "valid_at - now < deadline"),
+           "one_step_agreement", ("til-door", SEEDS, 10)),
+    Mutant("til-sign-flipped", "the encoding's TIL rule takes promises of the needed literal "
+           "itself, not of its complement", f"{ENC}.til_breaks",
+           edited(f"{ENC}.til_breaks", "if zp.negated != positive:", "if zp.negated == positive:"),
+           "one_step_agreement", ("til-door", SEEDS, 10)),
     Mutant("release-on-reject-keeps-locks", "release_on_reject does not release what was won",
            f"{EX}.EFFECTS",
            edited(f"{EX}.effect_release_on_reject", "s = _release(s, a, g.acquired)",
