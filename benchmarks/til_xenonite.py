@@ -3,6 +3,7 @@ the option off and on: makespans, and in the runs with it on, the commits it blo
 library has a plan for the goal, but a visible promise's TIL breaks it), by goal class.
 
     python benchmarks/til_xenonite.py [--seeds 5] [--robots 3] [--containers 5]
+        [--scheduler effects-first|random]
 """
 from __future__ import annotations
 
@@ -34,14 +35,16 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--robots", type=int, default=3)
     ap.add_argument("--containers", type=int, default=5)
+    ap.add_argument("--scheduler", choices=("effects-first", "random"), default="effects-first")
     args = ap.parse_args()
     for conf in ("apr2022", "dec2021"):
         off = xenonite(conf, robots=args.robots, containers=args.containers)
         on = off.with_options(til_planning=True)
         for seed in range(args.seeds):
-            r_off, r_on = simulate(off, seed), simulate(on, seed)
+            r_off = simulate(off, seed, scheduler=args.scheduler)
+            r_on = simulate(on, seed, scheduler=args.scheduler)
             blocked = blocked_commits(on, off, r_on)
-            print(f"{conf} seed {seed}: makespan off {r_off.makespan} ({r_off.status}), "
+            print(f"{conf} {args.scheduler} seed {seed}: makespan off {r_off.makespan} ({r_off.status}), "
                   f"on {r_on.makespan} ({r_on.status}); blocked commits "
                   f"{sum(blocked.values())} {dict(blocked)}", flush=True)
 

@@ -32,6 +32,8 @@ from promisecheck.model.scenario import (
 )
 from promisecheck.model.state import Mode, Outcome, State
 from promisecheck.model.til import condition_deadline, contradicts, required_literals
+from promisecheck.planning.solve import plan_goal
+from promisecheck.planning.worker import PlannerProcess
 from promisecheck.testing.agree import z3_successors
 
 OPEN = ("open", ("D",))
@@ -165,3 +167,37 @@ def test_executive_and_encoding_agree_on_the_commit(offset: int) -> None:
     for s in (before, after):
         got, want = z3_successors(enc, s), set(successors(scn, s))
         assert got == want, sorted(st.label(scn.agents) for st, _ in got ^ want)
+
+
+PLANNERS = ("kairos", "aries", "tamer")
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_the_real_planners_agree_with_the_rule_on_the_door(planner: str) -> None:
+    """B's planning problem with A's promise as the TIL (at offset (not (open D))): no plan at
+    offset 5 (pass cannot start before 5 + ε), a plan at 6 (pass at 5 + ε < 6), as the rule
+    says.  Each planner separates by its own ε (0.001, 0.1, 0.01), all below 1 s."""
+    proc = PlannerProcess()
+    try:
+        for offset, want in ((5, False), (6, True)):
+            scn = door(offset)
+            before, after = promised_then_planned(scn)
+            rule_plans = b_goal(after) == COMMITTED
+            res = plan_goal(scn, before, 1, scn.agent_slots[1][0], planner, 10.0, process=proc)
+            got = res.status == "plan"
+            assert (got, rule_plans) == (want, want), (planner, offset, res.status, res.message)
+    finally:
+        proc.close()
+
+
+def test_the_stateful_machine_on_the_door_with_the_option_on() -> None:
+    """tests/test_stateful.py's machine (one rule per step, z3 asked about every transition
+    and every other successor) on the door around the boundary, option on."""
+    from hypothesis import strategies as st
+    from hypothesis.stateful import run_state_machine_as_test
+    from test_stateful import EXECUTIVE_INVARIANTS, Case, machine_for, runs
+    doors = {o: door(o) for o in (4, 5, 6)}
+    encs = {o: Encoding(scn) for o, scn in doors.items()}
+    cases = st.sampled_from(sorted(doors)).map(
+        lambda o: Case(f"door{o}", doors[o], EXECUTIVE_INVARIANTS, 20, True, encs[o]))
+    run_state_machine_as_test(machine_for(cases, "DoorMachine"), settings=runs(10, 20))
