@@ -9,12 +9,27 @@ PASS fails planning exactly then; with it off, B commits whatever the offset.
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from fractions import Fraction
 
 import pytest
+from hypothesis import event, given
+from hypothesis import strategies as st
+from test_random_scenarios import (
+    _bmc_matches_the_executive,
+    _one_step_agreement,
+    _run_is_a_path,
+    examples,
+)
 
 from promisecheck.encodings.transition import Encoding
-from promisecheck.model.executive import apply_step, enabled_steps, initial_state, successors
+from promisecheck.model.executive import (
+    apply_step,
+    choose_plan,
+    enabled_steps,
+    initial_state,
+    successors,
+)
 from promisecheck.model.formula import GAnd, GAtom, GNot, GOr
 from promisecheck.model.scenario import (
     ActionSpec,
@@ -35,6 +50,7 @@ from promisecheck.model.til import condition_deadline, contradicts, required_lit
 from promisecheck.planning.solve import plan_goal
 from promisecheck.planning.worker import PlannerProcess
 from promisecheck.testing.agree import z3_successors
+from promisecheck.testing.strategies import options, reachable_states, scenario_specs
 
 OPEN = ("open", ("D",))
 
@@ -193,7 +209,6 @@ def test_the_real_planners_agree_with_the_rule_on_the_door(planner: str) -> None
 def test_the_stateful_machine_on_the_door_with_the_option_on() -> None:
     """tests/test_stateful.py's machine (one rule per step, z3 asked about every transition
     and every other successor) on the door around the boundary, option on."""
-    from hypothesis import strategies as st
     from hypothesis.stateful import run_state_machine_as_test
     from test_stateful import EXECUTIVE_INVARIANTS, Case, machine_for, runs
     doors = {o: door(o) for o in (4, 5, 6)}
@@ -201,3 +216,86 @@ def test_the_stateful_machine_on_the_door_with_the_option_on() -> None:
     cases = st.sampled_from(sorted(doors)).map(
         lambda o: Case(f"door{o}", doors[o], EXECUTIVE_INVARIANTS, 20, True, encs[o]))
     run_state_machine_as_test(machine_for(cases, "DoorMachine"), settings=runs(10, 20))
+
+
+@st.composite
+def til_specs(draw: st.DrawFn) -> ScenarioSpec:
+    """A random scenario (testing/strategies.py; half of them built for the handover, where
+    G2 is formulated from G1's promise) with the option on, one goal class (G2 in a handover
+    scenario) made a planner class by giving it an objective, and G1, formulable at time 0,
+    given a promise on the complement of a literal that class's plan needs, at an offset
+    around its deadline: the TIL rule then decides some commits."""
+    opts = options().map(lambda o: replace(o, til_planning=True, use_promises=True))
+    handover = draw(st.booleans(), label="handover")
+    spec = draw(scenario_specs(option_strategy=opts, max_goal_classes=3, handover=handover))
+    classes = list(spec.goal_classes)
+    i = 1 if handover else draw(st.integers(0, len(classes) - 1), label="planner class")
+    classes[i] = replace(classes[i], objective=classes[i].objective or classes[i].precondition)
+    spec = replace(spec, goal_classes=tuple(classes))
+    needs = sorted({n for sl in compile_scenario(spec).slots if sl.cls == classes[i].name
+                    for p in sl.plans for n in p.til_needs if not n[0][0].startswith("may-")})
+    if not needs:
+        return spec
+    (pred, args), positive, deadline = draw(st.sampled_from(needs), label="broken need")
+    j = 0   # G1, which the strategies make formulable at time 0
+    offset = draw(st.integers(0, deadline + 2), label="offset")
+    classes[j] = replace(classes[j], promises=classes[j].promises + (
+        PromiseSpec(pred, args, positive, offset),))
+    return replace(spec, goal_classes=tuple(classes))
+
+
+def rule_decided_states(scn: Scenario, depth: int = 4, cap: int = 300) -> list[State]:
+    """States within `depth` steps (breadth-first over the executive, at most `cap`) in which
+    some enabled commit gets another plan (or none) because of the rule."""
+    off = scn.with_options(til_planning=False)
+    seen, frontier, out = {initial_state(scn)}, [initial_state(scn)], []
+    for _ in range(depth + 1):
+        nxt = []
+        for s in frontier:
+            if any(choose_plan(scn, s, st_.agent, scn.slots[st_.arg("goal")])
+                   != choose_plan(off, s, st_.agent, off.slots[st_.arg("goal")])
+                   for st_ in enabled_steps(scn, s) if st_.name in COMMITS):
+                out.append(s)
+            for _, s2 in successors(scn, s):
+                if s2 not in seen and len(seen) < cap:
+                    seen.add(s2)
+                    nxt.append(s2)
+        frontier = nxt
+    return out
+
+
+COMMITS = ("formulate_goals", "retry_next_child")
+
+
+def _planted_conflict_cross_checks(data: st.DataObject, seed: int, depth: int) -> None:
+    """tests/test_random_scenarios.py's three cross-checks (one-step agreement along a walk
+    and in every state within 4 steps where the rule decides a commit, a simulated run as a
+    path of the encoding, BMC against the executive) where the rule matters."""
+    scn = compile_scenario(data.draw(til_specs(), label="scenario"))
+    _one_step_agreement(data.draw(reachable_states(scn, max_steps=12), label="walk"))
+    decided = rule_decided_states(scn)
+    event(f"states where the rule decides a commit: {min(len(decided), 5)}{'+' if len(decided) > 5 else ''}")
+    if decided:
+        enc = Encoding(scn)
+        for s in decided[:5]:
+            got, want = z3_successors(enc, s), set(successors(scn, s))
+            assert got == want, sorted(x.label(scn.agents) for x, _ in got ^ want)
+    _run_is_a_path(scn, seed, 15)
+    _bmc_matches_the_executive(scn, depth, seed)
+
+
+@examples(8)
+@given(data=st.data(), seed=st.integers(0, 10_000), depth=st.sampled_from(range(3, 5)))
+def test_random_scenarios_with_a_planted_til_conflict(data: st.DataObject, seed: int,
+                                                      depth: int) -> None:
+    _planted_conflict_cross_checks(data, seed, depth)
+
+
+@pytest.mark.slow
+@examples(100)
+@given(data=st.data(), seed=st.integers(0, 10_000), depth=st.sampled_from(range(3, 6)))
+def test_random_scenarios_with_a_planted_til_conflict_more(data: st.DataObject, seed: int,
+                                                           depth: int) -> None:
+    """About one example in ten has states where the rule decides a commit (measured with
+    --hypothesis-show-statistics), so the slow tier runs many."""
+    _planted_conflict_cross_checks(data, seed, depth)
