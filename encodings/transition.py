@@ -29,7 +29,13 @@ from promisecheck.encodings.layout import (
 )
 from promisecheck.model.executive import initial_state
 from promisecheck.model.formula import Atom, GAnd, GAtom, GEq, GForall, GNode, GNot
-from promisecheck.model.scenario import ActionInstance, Scenario, is_promise_token, promise_token
+from promisecheck.model.scenario import (
+    ActionInstance,
+    Plan,
+    Scenario,
+    is_promise_token,
+    promise_token,
+)
 from promisecheck.model.state import Mode, Outcome, Phase, Step
 from promisecheck.model.steps import BY_NAME, PROGRESS_STEPS, STEP_NAMES, STEPS, StepKind
 
@@ -607,7 +613,7 @@ class Encoding:
         u[v.gout[a]] = z3.If(ok, self.small(int(Outcome.UNKNOWN), v.gout[a]),
                              self.small(int(Outcome.FAILED), v.gout[a]))
 
-    def til_breaks(self, v: StateVars, a: int, plan) -> z3.BoolRef:
+    def til_breaks(self, v: StateVars, a: int, plan: Plan) -> z3.BoolRef:
         """executive.til_breaks: a promise agent a sees (promises_for, the TILs of its
         planning problem) has the complement of a needed literal at valid-at ≤ now + deadline
         (model/til.py).  valid-at < now (a stalled promiser's) is due, so it breaks too."""

@@ -203,7 +203,7 @@ class PromiseTemplate:
 class Plan:
     when: GNode | None
     actions: tuple[ActionInstance, ...]
-    til_needs: tuple = ()   # model/til.py: what a planner's TILs may break (til_planning only)
+    til_needs: tuple[tuple[Atom, bool, int], ...] = ()  # model/til.py (til_planning only)
 
 
 @dataclass(frozen=True)
@@ -444,7 +444,7 @@ def _make_slot(spec: ScenarioSpec, g: GoalClassSpec, b: dict[str, str], agent: i
 
 
 def _til_needs(spec: ScenarioSpec, g: GoalClassSpec, acts: tuple[ActionInstance, ...],
-               objects: Mapping[str, Sequence[str]]) -> tuple:
+               objects: Mapping[str, Sequence[str]]) -> tuple[tuple[Atom, bool, int], ...]:
     """The plan's TIL needs (model/til.py), only with `til_planning` and only for a class a
     planner expands (one with an objective; a fixed plan such as START-MACHINE's is no
     planner call, so TILs cannot break it)."""

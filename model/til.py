@@ -13,9 +13,22 @@ from __future__ import annotations
 import functools
 import math
 from fractions import Fraction
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
-from promisecheck.model.formula import Atom, GAnd, GAtom, GForall, GNode, GNot, ground, parse_formula
+from promisecheck.model.formula import (
+    Atom,
+    Formula,
+    GAnd,
+    GAtom,
+    GForall,
+    GNode,
+    GNot,
+    ground,
+    parse_formula,
+)
+
+if TYPE_CHECKING:  # pragma: no cover - model/scenario.py imports this module
+    from promisecheck.model.scenario import ActionInstance, ActionSpec
 
 TilNeed = tuple[Atom, bool, int]
 """(atom, positive, deadline): the plan needs the literal (atom if positive, else its
@@ -49,7 +62,7 @@ def condition_deadline(index: int, starts: Sequence[Fraction], when: str) -> int
     return max(0, math.ceil(end) - 1 if index == 0 else math.floor(end))
 
 
-def plan_needs(actions: Sequence[object], specs: Mapping[str, object],
+def plan_needs(actions: Sequence["ActionInstance"], specs: Mapping[str, "ActionSpec"],
                objects: Mapping[str, Sequence[str]]) -> tuple[TilNeed, ...]:
     """What a plan relies on, for the TIL rule: per literal required by one of its actions
     and not established by an earlier action of the plan (an add for a positive literal, a
@@ -72,7 +85,7 @@ def plan_needs(actions: Sequence[object], specs: Mapping[str, object],
 
 
 @functools.lru_cache(maxsize=1024)
-def _parsed(text: str, action: str):
+def _parsed(text: str, action: str) -> Formula:
     return parse_formula(text, source=f"action {action}")
 
 
