@@ -56,16 +56,17 @@ OPEN = ("open", ("D",))
 
 
 def door(offset: int, negated: bool = True, til: bool = True, pass_needs: str = "(open D)",
-         pass_objective: str | None = "(passed ?r)") -> Scenario:
+         pass_objective: str | None = "(passed ?r)", when: str = "start") -> Scenario:
     """The door scenario (module docstring); A's promise on (open D) at `offset`, negated or
-    not; PASS's pass action needs `pass_needs` at start."""
+    not; PASS's pass action needs `pass_needs` at start (or `when`: "all", "end")."""
     r = (("?r", "robot"),)
     actions = (
         ActionSpec("shut", r, (ConditionSpec("start", "(and (self ?r) (open D))"),),
                    (EffectSpec("open", ("D",), False),), (10, 10), 10),
         ActionSpec("prep", r, (ConditionSpec("start", "(self ?r)"),),
                    (EffectSpec("ready", ("?r",), True),), (5, 5), 5),
-        ActionSpec("pass", r, (ConditionSpec("start", f"(and (self ?r) (ready ?r) {pass_needs})"),),
+        ActionSpec("pass", r, (ConditionSpec("start", "(and (self ?r) (ready ?r))"),
+                               ConditionSpec(when, pass_needs)),
                    (EffectSpec("passed", ("?r",), True),), (2, 2), 2),
     )
     classes = (
@@ -118,6 +119,18 @@ def test_a_promise_due_before_pass_starts_fails_planning(offset: int, want: tupl
     _, after = promised_then_planned(scn)
     got = b_goal(after)
     assert got == want, (offset, got, want)
+
+
+@pytest.mark.parametrize("when", ["all", "end"])
+@pytest.mark.parametrize("offset,want", [(7, FAILED), (8, COMMITTED)])
+def test_an_over_all_or_at_end_condition_lasts_to_the_action_end(when: str, offset: int,
+                                                                 want: tuple) -> None:
+    """pass runs from 5 + ε to 7 + ε: a TIL at 7 is inside the interval (blocked); one at 8
+    is after the end, and one exactly at an interval's end would not break it (the first
+    action's case, test_condition_deadlines_at_the_boundaries)."""
+    _, after = promised_then_planned(door(offset, when=when))
+    got = b_goal(after)
+    assert got == want, (when, offset, got, want)
 
 
 def test_without_the_option_the_plan_library_ignores_tils() -> None:
