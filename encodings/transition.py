@@ -29,13 +29,7 @@ from promisecheck.encodings.layout import (
 )
 from promisecheck.model.executive import initial_state
 from promisecheck.model.formula import Atom, GAnd, GAtom, GEq, GForall, GNode, GNot
-from promisecheck.model.scenario import (
-    ActionInstance,
-    Plan,
-    Scenario,
-    is_promise_token,
-    promise_token,
-)
+from promisecheck.model.scenario import ActionInstance, Plan, Scenario, is_promise_token, promise_token
 from promisecheck.model.state import Mode, Outcome, Phase, Step
 from promisecheck.model.steps import BY_NAME, PROGRESS_STEPS, STEP_NAMES, STEPS, StepKind
 
