@@ -13,10 +13,25 @@ def _key(x: Any) -> str:
     return json.dumps(x, sort_keys=True)
 
 
+ADDED_SINCE_SNAPSHOT: dict[str, tuple[str, ...]] = {
+    "Options": ("til_planning",),
+    "Plan": ("til_needs",),
+}
+"""Dataclass fields added after the snapshots were frozen.  Each is encoded only when it
+differs from its default, so a scenario that does not use it still matches its snapshot and
+one that does is reported as changed."""
+
+
+def _shown(x: Any, f: dataclasses.Field) -> bool:
+    return not (f.name in ADDED_SINCE_SNAPSHOT.get(type(x).__name__, ())
+                and getattr(x, f.name) == f.default)
+
+
 def encode(x: Any) -> Any:
     if dataclasses.is_dataclass(x) and not isinstance(x, type):
         return {"$type": type(x).__name__,
-                **{f.name: encode(getattr(x, f.name)) for f in dataclasses.fields(x)}}
+                **{f.name: encode(getattr(x, f.name)) for f in dataclasses.fields(x)
+                   if _shown(x, f)}}
     if isinstance(x, tuple):
         return {"$tuple": [encode(y) for y in x]}
     if isinstance(x, list):

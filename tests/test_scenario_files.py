@@ -61,6 +61,8 @@ def test_a_planted_difference_is_seen():
     changed = dataclasses.replace(spec, goal_classes=(g,) + spec.goal_classes[1:])
     old = next(c["spec"] for c in SNAP["xenonite_spec"] if c["args"] == ["apr2022", 3, 5, True])
     assert [d.split(":")[0] for d in _differences(old, changed)] == ["goal_classes"]
+    til = dataclasses.replace(spec, options=dataclasses.replace(spec.options, til_planning=True))
+    assert [d.split(":")[0] for d in _differences(old, til)] == ["options"]   # a field added later
     compiled = dataclasses.replace(compile_scenario(xenonite_spec("apr2022", 1, 2)), spec=None)
     moved = dataclasses.replace(compiled, slots=compiled.slots[1:])
     case = SNAP["xenonite_compiled"][0]
