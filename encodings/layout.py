@@ -44,7 +44,8 @@ def time_constants(scn: Scenario) -> dict[str, int]:
             "lookahead": max(list(scn.lookaheads) + [0]),
             "action duration": max([act.duration[1] for act in acts] + [0]),
             "pending timeout": max([act.pending_timeout or 0 for act in acts] + [0]),
-            "reformulation wait": scn.options.reformulate_after}
+            "reformulation wait": scn.options.reformulate_after,
+            "latency": scn.options.latency}
 
 
 def max_jump(scn: Scenario) -> int:
@@ -258,6 +259,7 @@ class StateVars:
         self.running = [b(f"running{a}") for a in agents]
         self.ends_at = [bv(f"ends_at{a}", w.time) for a in agents]
         self.waiting = [bv(f"waiting{a}", w.time) for a in agents]
+        self.asked = [bv(f"asked{a}", w.time) for a in agents]
 
     def _bv(self, name: str, width: int) -> z3.BitVecRef:
         return self._declare(name, z3.BitVec(f"{name}@{self.i}", width))
@@ -410,6 +412,7 @@ def _encode_goal(lay: Layout, out: Assignment, a: int, g: Goal | None) -> None:
     out[v.ends_at[a]] = 0 if none else _time(lay, g.ends_at)
     out[v.waiting[a]] = 0 if none else _time(lay, g.waiting_since)
     out[v.lrej[a]] = False if none else g.lock_rejected
+    out[v.asked[a]] = 0 if none else _time(lay, g.asked_at)
     for (sl, k), var in v.ach[a].items():
         out[var] = not none and g.slot == sl and k in g.achieved
     refs = {} if none else {ref.agent: ref for ref in g.from_goals}
@@ -471,7 +474,8 @@ def _decode_goal(lay: Layout, x: Assignment, a: int) -> Goal | None:
                 _untime(lay, int(x[v.waiting[a]])), (),
                 frozenset(r for r in scn.resources if x[v.pend[a][r]]), bool(x[v.lrej[a]]),
                 frozenset(k for (sl, k), var in v.ach[a].items()
-                          if sl == int(x[v.gslot[a]]) and x[var]))
+                          if sl == int(x[v.gslot[a]]) and x[var]),
+                _untime(lay, int(x[v.asked[a]])))
 
 
 def model_values(sv: StateVars, model: z3.ModelRef) -> dict[str, object]:

@@ -474,12 +474,20 @@ class Encoding:
         return self.guard_of(v, kind, a, x)
 
     def urgent(self, v: StateVars) -> z3.BoolRef:
-        """Some urgent (progress) step is enabled."""
+        """Some urgent (progress) step is enabled and due."""
         key = ("urgent",)
         if key not in v.cache:
-            v.cache[key] = _or(self.any_enabled(v, BY_NAME[k], a) for k in PROGRESS_STEPS
-                               for a in self._agents(BY_NAME[k]))
+            v.cache[key] = _or(z3.And(self.any_enabled(v, BY_NAME[k], a), self.due(v, BY_NAME[k], a))
+                               for k in PROGRESS_STEPS for a in self._agents(BY_NAME[k]))
         return v.cache[key]
+
+    def due(self, v: StateVars, kind: StepKind, a: int | None) -> z3.BoolRef:
+        """executive.is_due: a latent row holds time back only once now ≥ asked + latency (or
+        nothing is asked); every other row, and every row with latency 0, always."""
+        d = self.scn.options.latency
+        if not kind.latent or d == 0:
+            return z3.BoolVal(True)
+        return z3.Or(v.asked[a] == self.none_time(), z3.UGE(v.now, v.asked[a] + self.time(d)))
 
     def _agents(self, kind: StepKind) -> Iterator[int | None]:
         return iter([None]) if kind.scope == "global" else iter(range(self.n))
@@ -501,6 +509,9 @@ class Encoding:
             notst = v.phase[a] != int(Phase.STALLED)
             out.append((z3.And(notst, v.phase[a] == int(Phase.CYCLE_WAIT)),
                         v.cycle_start[a] + self.time(o.reformulate_after + 1)))
+            if o.latency > 0:   # a late answer may arrive in any second up to its deadline
+                asking = _or(v.pend[a][r] for r in self.scn.resources)
+                out.append((z3.And(notst, v.has_goal[a], asking), v.now + self.time(1)))
             disp = z3.And(notst, v.has_goal[a], v.gmode[a] == int(Mode.DISPATCHED))
             out.append((z3.And(disp, v.running[a]), v.ends_at[a]))
             has, t = self.timeout_of(v, a)
@@ -529,7 +540,7 @@ class Encoding:
         u = Writes(v)
         u[v.has_goal[a]] = u[v.gpb[a]] = u[v.running[a]] = False
         for var in (v.gslot, v.gmode, v.gout, v.gfat, v.gdat, v.gpfrom, v.variant, v.pos,
-                    v.ends_at, v.waiting):
+                    v.ends_at, v.waiting, v.asked):
             u[var[a]] = 0
         for c in range(self.n):
             u[v.from_cur[a][c]] = False
@@ -568,7 +579,7 @@ class Encoding:
         current = {b: z3.And(z3.Not(zp.sat), fg[b], self.promising(v, b)) for b in range(self.n)}
         u = Writes(v)
         u[v.has_goal[a]], u[v.gslot[a]], u[v.gfat[a]] = True, s, fat
-        u[v.gdat[a]] = u[v.ends_at[a]] = u[v.waiting[a]] = self.w.none_time
+        u[v.gdat[a]] = u[v.ends_at[a]] = u[v.waiting[a]] = u[v.asked[a]] = self.w.none_time
         u[v.gpb[a]] = z3.Not(zp.sat)
         u[v.gpfrom[a]] = z3.If(z3.Or(zp.sat, z3.Not(zp.from_.has)), self.none_time(), zp.from_.t)
         u[v.pos[a]], u[v.running[a]] = 0, False
@@ -670,6 +681,8 @@ class Encoding:
     def effect_request_locks(self, v: StateVars, a: int, sel: Selector) -> Writes:
         """Per-mutex: every required mutex asked for; atomic: every one acquired."""
         u = Writes(v)
+        if self.scn.options.locks == "per-mutex" and self.scn.options.latency > 0:
+            u[v.asked[a]] = v.now
         for r in self.scn.resources:
             if self.scn.options.locks == "per-mutex":
                 u[v.pend[a][r]] = v.req[a][r]
@@ -686,7 +699,13 @@ class Encoding:
             u[v.owner[r]] = z3.If(this, self.small(a, v.owner[r]), v.owner[r])
             u[v.acq[a][r]] = z3.Or(this, v.acq[a][r])
             u[v.pend[a][r]] = z3.And(z3.Not(this), v.pend[a][r])
+        u[v.asked[a]] = self.asked_after(v, a, sel)
         return u
+
+    def asked_after(self, v: StateVars, a: int, sel: Selector) -> z3.BitVecRef:
+        """executive._asked_after: the request time stays while another answer is pending."""
+        rest = _or(z3.And(sel.res != i, v.pend[a][r]) for i, r in enumerate(self.scn.resources))
+        return z3.If(rest, v.asked[a], self.none_time())
 
     def effect_reject_lock(self, v: StateVars, a: int, sel: Selector) -> Writes:
         """executive.effect_reject_lock: the request is answered; the goal remembers it lost."""
@@ -694,6 +713,7 @@ class Encoding:
         for i, r in enumerate(self.scn.resources):
             u[v.pend[a][r]] = z3.And(sel.res != i, v.pend[a][r])
         u[v.lrej[a]] = True
+        u[v.asked[a]] = self.asked_after(v, a, sel)
         return u
 
     def effect_release_on_reject(self, v: StateVars, a: int, sel: Selector) -> Writes:

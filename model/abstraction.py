@@ -3,7 +3,7 @@ returns to a state it was in before (a lasso), although `now` only grows.
 
 `abstract_state` makes every time of a state relative to `now` and caps it at ±(C + 1), where
 C is the largest constant the executive compares a time difference with (promise offsets,
-lookaheads, action durations + 1, pending timeouts, the MAINTAIN wait + 1).  A goal
+lookaheads, action durations + 1, pending timeouts, the MAINTAIN wait + 1, the latency).  A goal
 reference's formulation time keeps its identity only as "is the referenced goal still its
 agent's current goal", the one thing the steps read from it.  Why this is exact for the
 liveness properties (properties/liveness.py) is in docs/liveness.md; tests/test_liveness.py
@@ -31,6 +31,7 @@ def time_cap(scn: Scenario) -> int:
     consts += [act.duration[1] + 1 for act in acts] + [act.pending_timeout or 0 for act in acts]
     consts += [d for act in acts for d, _, _ in act.timer_effects]
     consts.append(scn.options.reformulate_after + 1)
+    consts.append(scn.options.latency)
     return max([abs(c) for c in consts] + [1]) + 1
 
 
@@ -62,7 +63,8 @@ def _goal(s: State, g: Goal, cap: int) -> Goal:
                    from_goals=frozenset(_ref(s, r, cap) for r in g.from_goals),
                    promised_from=_rel(g.promised_from, s.now, cap),
                    ends_at=_rel(g.ends_at, s.now, cap),
-                   waiting_since=_rel(g.waiting_since, s.now, cap))
+                   waiting_since=_rel(g.waiting_since, s.now, cap),
+                   asked_at=_rel(g.asked_at, s.now, cap))
 
 
 def _ref(s: State, ref: GoalRef, cap: int) -> GoalRef:

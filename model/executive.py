@@ -393,6 +393,8 @@ def _event_times(scn: Scenario, s: State) -> Iterator[int]:
         if ag.phase == Phase.CYCLE_WAIT:
             yield ag.cycle_start + scn.options.reformulate_after + 1
         g = ag.goal
+        if scn.options.latency > 0 and g is not None and g.pending:
+            yield s.now + 1   # a late answer may arrive in any second up to its deadline
         if g is not None and g.mode == Mode.DISPATCHED:
             act = next_action(scn, g)
             if g.running:
@@ -403,11 +405,26 @@ def _event_times(scn: Scenario, s: State) -> Iterator[int]:
         yield due
 
 
+def answers_due(scn: Scenario, s: State, a: int) -> bool:
+    """The agent's pending lock answers must arrive now: now ≥ asked_at + latency, or nothing
+    is asked (asked_at -1: always so with latency 0)."""
+    g = s.agents[a].goal
+    return g is None or g.asked_at < 0 or g.asked_at + scn.options.latency <= s.now
+
+
+def is_due(scn: Scenario, s: State, st: Step) -> bool:
+    """An enabled step of a latent row (model/steps.py) holds time back only at its deadline;
+    every other step always does."""
+    return not BY_NAME[st.name].latent or answers_due(scn, s, st.agent)
+
+
 def time_may_advance(scn: Scenario, s: State) -> bool:
-    """Not ended, some event is due later, and no urgent step is enabled."""
+    """Not ended, some event is due later, and no urgent step is enabled (of a latent row:
+    none that is due)."""
     if s.ended or next_event(scn, s) is None:
         return False
-    return not any(st.name in PROGRESS_STEPS for st in discrete_steps(scn, s))
+    return not any(st.name in PROGRESS_STEPS and is_due(scn, s, st)
+                   for st in discrete_steps(scn, s))
 
 
 def can_advance_time(scn: Scenario, s: State, to: int) -> bool:
@@ -524,20 +541,28 @@ def effect_request_locks(scn: Scenario, s: State, a: int) -> State:
     Atomic (the abstraction): every required mutex acquired at once."""
     g = s.agents[a].goal
     if scn.options.locks == "per-mutex":
-        return _set_goal(s, a, pending=g.required)
+        asked = s.now if scn.options.latency > 0 else -1
+        return _set_goal(s, a, pending=g.required, asked_at=asked)
     s = replace(s, locks=s.locks | {(r, a) for r in g.required})
     return _set_goal(s, a, acquired=g.required)
+
+
+def _asked_after(g: Goal, r: str) -> int:
+    """The request time stays while another answer is still pending (latency), else -1."""
+    return g.asked_at if g.pending - {r} else -1
 
 
 def effect_grant_lock(scn: Scenario, s: State, a: int, r: str) -> State:
     g = s.agents[a].goal
     s = replace(s, locks=s.locks | {(r, a)})
-    return _set_goal(s, a, pending=g.pending - {r}, acquired=g.acquired | {r})
+    return _set_goal(s, a, pending=g.pending - {r}, acquired=g.acquired | {r},
+                     asked_at=_asked_after(g, r))
 
 
 def effect_reject_lock(scn: Scenario, s: State, a: int, r: str) -> State:
     g = s.agents[a].goal
-    return _set_goal(s, a, pending=g.pending - {r}, lock_rejected=True)
+    return _set_goal(s, a, pending=g.pending - {r}, lock_rejected=True,
+                     asked_at=_asked_after(g, r))
 
 
 def effect_release_on_reject(scn: Scenario, s: State, a: int) -> State:

@@ -128,8 +128,10 @@ class Options:
     """Configuration switches of the executive.  The defaults are the CX (April 2022).
 
     `locks="atomic"` and `promise_expiry="global"` are the older abstractions
-    (docs/semantics.md).  The last five are *planted bugs*: deliberately wrong executives
-    used by the catalogue to show that each property check can fail.
+    (docs/semantics.md).  `latency` δ lets each per-mutex lock answer arrive 0..δ seconds
+    after its request (0: in the same second, the checking default).  The last five are
+    *planted bugs*: deliberately wrong executives used by the catalogue to show that each
+    property check can fail.
     """
     semantics: SemanticsName = "cx"
     use_promises: bool = True
@@ -139,6 +141,7 @@ class Options:
     reformulate_after: int = 1          # MAINTAIN frequency: strictly more than this many s
     locks: LockProtocol = "per-mutex"   # one request and answer per mutex (CX) | all at once
     promise_expiry: PromiseExpiry = "by-promiser"  # only the promiser removes its promises (CX)
+    latency: int = 0                    # s an asynchronous answer may be late (docs/semantics.md)
     bug_promises_at_formulation: bool = False
     bug_keep_locks_on_failure: bool = False
     bug_keep_promises_on_failure: bool = False
@@ -305,6 +308,10 @@ def _check_durations(spec: ScenarioSpec) -> None:
     t = spec.options.pending_timeout
     if t is not None and t < 0:
         raise InputError(f"pending timeout must be >= 0, got {t}", source=spec.source)
+    d = spec.options.latency
+    if isinstance(d, bool) or not isinstance(d, int) or d < 0:
+        raise InputError(f"latency must be a whole number of seconds >= 0, got {d!r}",
+                         source=spec.source)
     for g in spec.goal_classes:
         if g.lookahead < 0:
             raise InputError(f"goal class {g.name}: lookahead must be >= 0", source=spec.source)

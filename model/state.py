@@ -53,6 +53,8 @@ class Goal:
     `waiting_since` is when the next action became next (for the pending timeout).
     `pending` are the mutexes asked for and not yet answered, `lock_rejected` says an answer
     was a rejection (per-mutex locks, cx.md §3.2; always empty/false with atomic locks).
+    `asked_at` is when those requests went out, kept while any is pending and only with
+    `Options.latency` > 0 (the answers are due by asked_at + latency); -1 otherwise.
     `achieved` is a history (ghost) field for the promises_achieved claim: the templates whose
     literal was in effect in the agent's view in some state in which the promise existed.
     """
@@ -76,6 +78,7 @@ class Goal:
     pending: frozenset[str] = frozenset()
     lock_rejected: bool = False
     achieved: frozenset[int] = frozenset()
+    asked_at: int = -1
 
 
 @dataclass(frozen=True, order=True)

@@ -3,7 +3,10 @@ selector, traces, the stateful test) iterates `STEPS`.
 
 A row says what a step is, not how it works: its name (the same word in every layer and in
 docs/steps.md), whether one agent takes it or the system does, the kind of its one argument,
-and whether it is urgent (time may advance only when no urgent step is enabled).  Adding a
+whether it is urgent (time may advance only when no urgent step is enabled), and whether it
+is *latent*: an asynchronous answer that may arrive up to `Options.latency` seconds after its
+request, so it is urgent only once that deadline is now (`executive.is_due`,
+`Encoding.due`); with latency 0 a latent row is as urgent as any other.  Adding a
 step is one row here plus its guard and effect in each layer (`can_<name>`/`effect_<name>`
 in model/executive.py, `guard_<name>`/`effect_<name>` in encodings/transition.py);
 tests/test_steps.py fails when a layer lacks one.
@@ -25,6 +28,7 @@ class StepKind:
     arg: ArgKind | None
     urgent: bool
     doc: str
+    latent: bool = False
 
 
 STEPS: tuple[StepKind, ...] = (
@@ -48,9 +52,11 @@ STEPS: tuple[StepKind, ...] = (
     StepKind("reformulate_maintain", "agent", None, True,
              "the MAINTAIN's wait is over: formulate again"),
     StepKind("grant_lock", "agent", "resource", True,
-             "per-mutex locks: one pending request is answered granted (the mutex was free)"),
+             "per-mutex locks: one pending request is answered granted (the mutex was free)",
+             latent=True),
     StepKind("reject_lock", "agent", "resource", True,
-             "per-mutex locks: one pending request is answered rejected (the mutex is held)"),
+             "per-mutex locks: one pending request is answered rejected (the mutex is held)",
+             latent=True),
     StepKind("release_on_reject", "agent", None, True,
              "per-mutex locks: every answer is in, one was a rejection: release all, REJECTED"),
     StepKind("acquire_delayed", "agent", "resource", True,
@@ -67,7 +73,10 @@ then time."""
 BY_NAME: dict[str, StepKind] = {k.name: k for k in STEPS}
 STEP_NAMES: tuple[str, ...] = tuple(k.name for k in STEPS)
 PROGRESS_STEPS: tuple[str, ...] = tuple(k.name for k in STEPS if k.urgent)
-"""Urgent steps: time may advance only when none of them is enabled."""
+"""Urgent steps: time may advance only when none of them is enabled (a latent one: none
+whose deadline is due)."""
+LATENT_STEPS: tuple[str, ...] = tuple(k.name for k in STEPS if k.latent)
+"""Answers that may be late by up to Options.latency seconds (urgent at their deadline)."""
 
 
 def step_kind(name: str) -> StepKind:
@@ -78,4 +87,4 @@ def step_kind(name: str) -> StepKind:
         raise KeyError(f"unknown step {name!r}; expected one of {', '.join(STEP_NAMES)}") from None
 
 
-__all__ = ["STEPS", "BY_NAME", "STEP_NAMES", "PROGRESS_STEPS", "StepKind", "step_kind"]
+__all__ = ["STEPS", "BY_NAME", "STEP_NAMES", "PROGRESS_STEPS", "LATENT_STEPS", "StepKind", "step_kind"]

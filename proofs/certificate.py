@@ -227,7 +227,7 @@ _FIELDS = {
     "gout": "outcome({a})", "gfat": "formulated_at({a})", "gdat": "dispatched_at({a})",
     "gpb": "promise_based({a})", "gpfrom": "promised_from({a})", "variant": "plan({a})",
     "pos": "action({a})", "running": "running({a})", "ends_at": "ends_at({a})",
-    "waiting": "waiting_since({a})"}
+    "waiting": "waiting_since({a})", "asked": "asked_at({a})"}
 
 
 def readable_name(scn, base: str) -> str:

@@ -34,7 +34,7 @@ def _goal(g: Goal | None, d: int) -> Goal | None:
     return replace(g, formulated_at=_t(g.formulated_at, d), dispatched_at=_t(g.dispatched_at, d),
                    from_goals=frozenset(_ref(r, d) for r in g.from_goals),
                    promised_from=_t(g.promised_from, d), ends_at=_t(g.ends_at, d),
-                   waiting_since=_t(g.waiting_since, d))
+                   waiting_since=_t(g.waiting_since, d), asked_at=_t(g.asked_at, d))
 
 
 def shifted(s: State, d: int) -> State:
