@@ -366,6 +366,9 @@ class Encoding:
     def guard_retry_next_child(self, v: StateVars, a: int, s: int) -> z3.BoolRef:
         return z3.And(self.live(v, a), v.phase[a] == int(Phase.RETRYING), v.cand[a][s])
 
+    def guard_expand_goal(self, v: StateVars, a: int) -> z3.BoolRef:
+        return self.goal_in(v, a, Mode.SELECTED)
+
     def untried(self, v: StateVars, a: int) -> z3.BoolRef:
         """executive._untried: COMMITTED, nothing acquired, asked for or rejected."""
         rs = self.scn.resources
@@ -510,7 +513,8 @@ class Encoding:
             out.append((z3.And(notst, v.phase[a] == int(Phase.CYCLE_WAIT)),
                         v.cycle_start[a] + self.time(o.reformulate_after + 1)))
             if o.latency > 0:   # a late answer may arrive in any second up to its deadline
-                asking = _or(v.pend[a][r] for r in self.scn.resources)
+                asking = _or([v.pend[a][r] for r in self.scn.resources]
+                             + [v.gmode[a] == int(Mode.SELECTED)])
                 out.append((z3.And(notst, v.has_goal[a], asking), v.now + self.time(1)))
             disp = z3.And(notst, v.has_goal[a], v.gmode[a] == int(Mode.DISPATCHED))
             out.append((z3.And(disp, v.running[a]), v.ends_at[a]))
@@ -599,7 +603,11 @@ class Encoding:
         u[v.lrej[a]] = False
         for var in v.ach[a].values():
             u[var] = False
-        self._commit_plan(v, a, slot, u)
+        if o.latency > 0:   # SELECTED: the plan is asked for now and arrives by expand_goal
+            u[v.gmode[a]], u[v.gout[a]] = int(Mode.SELECTED), int(Outcome.UNKNOWN)
+            u[v.variant[a]], u[v.asked[a]] = self.w.no_plan, v.now
+        else:
+            self._commit_plan(v, a, slot, u)
         return u
 
     def _commit_plan(self, v: StateVars, a: int, slot, u: Writes) -> None:
@@ -648,6 +656,22 @@ class Encoding:
             cases = [(slot_sel == s, per[s].values[name]) for s in slots[:-1]]
             out.values[name] = _select(cases, per[slots[-1]].values[name])
         return out
+
+    def effect_expand_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        """executive.effect_expand_goal: the plan of the goal's slot in a's view now
+        (_commit_plan, an ite over a's slots); nothing is asked any more."""
+        per = {}
+        for s in self.scn.agent_slots[a]:
+            per[s] = Writes(v)
+            self._commit_plan(v, a, self.scn.slots[s], per[s])
+        u = Writes(v)
+        if per:
+            slots = list(per)
+            for name in per[slots[-1]].names():
+                cases = [(v.gslot[a] == s, per[s].values[name]) for s in slots[:-1]]
+                u.values[name] = _select(cases, per[slots[-1]].values[name])
+        u[v.asked[a]] = self.w.none_time
+        return u
 
     def effect_end_scenario(self, v: StateVars, sel: Selector) -> Writes:
         u = Writes(v)

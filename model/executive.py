@@ -199,27 +199,43 @@ Expander = Callable[[Scenario, State, int, int], "tuple[ActionInstance, ...] | N
 
 def commit(scn: Scenario, s: State, a: int, slot_index: int,
            expander: Expander | None = None) -> Goal:
-    """FORMULATED → SELECTED → EXPANDED → COMMITTED (or SELECTED → FINISHED FAILED when there
-    is no plan: `fail_planning`).  Plans come from the plan library, or from `expander`."""
+    """FORMULATED → SELECTED, and with latency 0 at once EXPANDED → COMMITTED (or FINISHED
+    FAILED without a plan: `fail_planning`).  With latency > 0 the goal stays SELECTED, its
+    plan asked for at asked_at = now, until `expand_goal` delivers it."""
+    g = select_goal(scn, s, a, slot_index)
+    if scn.options.latency > 0:
+        return replace(g, asked_at=s.now)
+    return expand(scn, s, a, g, expander)
+
+
+def select_goal(scn: Scenario, s: State, a: int, slot_index: int) -> Goal:
+    """The SELECTED goal: from-goals, delayed and required resources are fixed now, at
+    formulation (cx.md §3.4); no plan yet."""
     slot = scn.slots[slot_index]
     promised = slot_promised(scn, s, a, slot)
     sat = promised.sat
     promised_from = -1 if sat or promised.from_ is None else promised.from_
     refs = _from_refs(scn, s, a, slot)
     delayed = delayed_resources(scn, s, a, refs, slot)
+    burst = s.agents[a].burst_at if s.agents[a].burst_at >= 0 else s.now
+    return Goal(slot_index, Mode.SELECTED, Outcome.UNKNOWN, burst, -1, refs, not sat,
+                promised_from, required_resources(scn, slot, delayed), frozenset(), delayed, -1,
+                0, False, -1, -1, ())
+
+
+def expand(scn: Scenario, s: State, a: int, g: Goal, expander: Expander | None = None) -> Goal:
+    """SELECTED → EXPANDED → COMMITTED with a plan from the plan library (or `expander`) in
+    the agent's view now, or FINISHED FAILED when there is none (`fail_planning`)."""
     plan: tuple = ()
     if expander is None:
-        variant = choose_plan(scn, s, a, slot)
+        variant = choose_plan(scn, s, a, scn.slots[g.slot])
         ok = variant >= 0
     else:
-        found = expander(scn, s, a, slot_index)
+        found = expander(scn, s, a, g.slot)
         variant, ok = -1, found is not None
         plan = found or ()
     mode, outcome = (Mode.COMMITTED, Outcome.UNKNOWN) if ok else (Mode.FINISHED, Outcome.FAILED)
-    burst = s.agents[a].burst_at if s.agents[a].burst_at >= 0 else s.now
-    return Goal(slot_index, mode, outcome, burst, -1, refs, not sat, promised_from,
-                required_resources(scn, slot, delayed), frozenset(), delayed, variant, 0,
-                False, -1, -1, plan)
+    return replace(g, mode=mode, outcome=outcome, plan_variant=variant, plan=plan, asked_at=-1)
 
 
 def plan_of(scn: Scenario, g: Goal) -> tuple[ActionInstance, ...]:
@@ -249,6 +265,11 @@ def _goal(s: State, a: int, mode: Mode) -> Goal | None:
 def can_formulate_goals(scn: Scenario, s: State, a: int, slot: int) -> bool:
     return (_live(s, a) and s.agents[a].phase == Phase.FORMULATING
             and slot in scn.agent_slots[a] and passes_formulation(scn, s, a, scn.slots[slot]))
+
+
+def can_expand_goal(scn: Scenario, s: State, a: int) -> bool:
+    """A plan was asked for (latency > 0) and has not arrived yet: the goal is SELECTED."""
+    return _goal(s, a, Mode.SELECTED) is not None
 
 
 def _untried(s: State, a: int) -> Goal | None:
@@ -393,7 +414,7 @@ def _event_times(scn: Scenario, s: State) -> Iterator[int]:
         if ag.phase == Phase.CYCLE_WAIT:
             yield ag.cycle_start + scn.options.reformulate_after + 1
         g = ag.goal
-        if scn.options.latency > 0 and g is not None and g.pending:
+        if scn.options.latency > 0 and g is not None and (g.pending or g.mode == Mode.SELECTED):
             yield s.now + 1   # a late answer may arrive in any second up to its deadline
         if g is not None and g.mode == Mode.DISPATCHED:
             act = next_action(scn, g)
@@ -406,8 +427,8 @@ def _event_times(scn: Scenario, s: State) -> Iterator[int]:
 
 
 def answers_due(scn: Scenario, s: State, a: int) -> bool:
-    """The agent's pending lock answers must arrive now: now ≥ asked_at + latency, or nothing
-    is asked (asked_at -1: always so with latency 0)."""
+    """The agent's pending answers (its plan, its lock answers) must arrive now: now ≥
+    asked_at + latency, or nothing is asked (asked_at -1: always so with latency 0)."""
     g = s.agents[a].goal
     return g is None or g.asked_at < 0 or g.asked_at + scn.options.latency <= s.now
 
@@ -534,6 +555,12 @@ def effect_formulate_goals(scn: Scenario, s: State, a: int, slot: int,
     s = _set_agent(s, a, burst_at=s.now)
     goal = commit(scn, s, a, slot, expander)
     return _set_agent(s, a, phase=Phase.ACTIVE, candidates=passing - {slot}, goal=goal)
+
+
+def effect_expand_goal(scn: Scenario, s: State, a: int,
+                       expander: Expander | None = None) -> State:
+    """The plan arrives: expand_goal, commit_goal (or fail_planning)."""
+    return _set_agent(s, a, goal=expand(scn, s, a, s.agents[a].goal, expander))
 
 
 def effect_request_locks(scn: Scenario, s: State, a: int) -> State:
@@ -702,7 +729,8 @@ def effect_stall_agent(scn: Scenario, s: State, a: int) -> State:
 
 GUARDS: dict[str, Callable[..., bool]] = {
     "end_scenario": can_end_scenario, "formulate_goals": can_formulate_goals,
-    "retry_next_child": can_retry_next_child, "request_locks": can_request_locks,
+    "retry_next_child": can_retry_next_child, "expand_goal": can_expand_goal,
+    "request_locks": can_request_locks,
     "reject_goal": can_reject_goal, "grant_lock": can_grant_lock,
     "reject_lock": can_reject_lock, "release_on_reject": can_release_on_reject,
     "dispatch_goal": can_dispatch_goal,
@@ -716,7 +744,8 @@ GUARDS: dict[str, Callable[..., bool]] = {
 
 EFFECTS: dict[str, Callable[..., State]] = {
     "end_scenario": effect_end_scenario, "formulate_goals": effect_formulate_goals,
-    "retry_next_child": effect_retry_next_child, "request_locks": effect_request_locks,
+    "retry_next_child": effect_retry_next_child, "expand_goal": effect_expand_goal,
+    "request_locks": effect_request_locks,
     "reject_goal": effect_reject_goal, "grant_lock": effect_grant_lock,
     "reject_lock": effect_reject_lock, "release_on_reject": effect_release_on_reject,
     "dispatch_goal": effect_dispatch_goal,
@@ -726,10 +755,10 @@ EFFECTS: dict[str, Callable[..., State]] = {
     "acquire_delayed": effect_acquire_delayed, "start_action": effect_start_action,
     "stall_agent": effect_stall_agent, "advance_time": effect_advance_time,
 }
-"""Each row's effect, with the guard's arguments; the two that commit to a goal also take
+"""Each row's effect, with the guard's arguments; the three that may expand a goal also take
 the planner `expander`."""
 
-_EXPANDING = frozenset({"formulate_goals", "retry_next_child"})
+_EXPANDING = frozenset({"formulate_goals", "retry_next_child", "expand_goal"})
 _ARG_TYPES = {"goal": int, "duration": int, "to": int, "resource": str}
 
 

@@ -28,6 +28,8 @@ def type_invariant(enc: Encoding) -> list[Lemma]:
     v, n = enc.sv(0), enc.n
     out: list[Lemma] = []
     live_modes = (Mode.COMMITTED, Mode.DISPATCHED, Mode.FINISHED)
+    if enc.scn.options.latency > 0:
+        live_modes += (Mode.SELECTED,)   # waiting for its plan (expand_goal)
     for a, who in enumerate(enc.scn.agents):
         out.append((f"phase of {who} is a phase", z3.ULE(v.phase[a], max(Phase))))
         out.append((f"{who}'s goal has a live mode",

@@ -215,6 +215,11 @@ class ExecutiveMachine(RuleBasedStateMachine):
     def formulate_goals(self, data: st.DataObject) -> None:
         self.take("formulate_goals", data)
 
+    @precondition(lambda self: self.steps_of("expand_goal"))
+    @rule(data=st.data())
+    def expand_goal(self, data: st.DataObject) -> None:
+        self.take("expand_goal", data)
+
     @precondition(lambda self: self.steps_of("request_locks"))
     @rule(data=st.data())
     def request_locks(self, data: st.DataObject) -> None:
