@@ -27,7 +27,7 @@ from promisecheck.encodings.layout import (
     horizon_for_depth,
     state_equals,
 )
-from promisecheck.model.executive import initial_state
+from promisecheck.model.executive import initial_state, shares_late
 from promisecheck.model.formula import Atom, GAnd, GAtom, GEq, GForall, GNode, GNot
 from promisecheck.model.scenario import ActionInstance, Scenario, is_promise_token, promise_token
 from promisecheck.model.state import Mode, Outcome, Phase, Step
@@ -258,10 +258,21 @@ class Encoding:
             agents = range(self.n) if o.replicate_promises else [a]
             for b in agents:
                 for p in self.all_promises(v, b):
-                    table.setdefault(p.atom, []).append(ZPromise(p.key, p.present, p.negated, p.valid))
+                    present = p.present
+                    if b != a and p.key[0] == "cur" and o.latency > 0:   # executive.replicated
+                        present = z3.And(present, z3.Not(self.sharing(v, b)))
+                    table.setdefault(p.atom, []).append(ZPromise(p.key, present, p.negated, p.valid))
         fn = lambda x: table.get(x, [])  # noqa: E731
         v.cache[key] = fn
         return fn
+
+    def sharing(self, v: StateVars, b: int) -> z3.BoolRef:
+        """executive.sharing: b's DISPATCHED goal's promises have not reached the others yet."""
+        return z3.And(self.goal_in_mode(v, b, Mode.DISPATCHED), v.asked[b] != self.none_time())
+
+    def goal_in_mode(self, v: StateVars, b: int, mode: Mode) -> z3.BoolRef:
+        """b has a goal in `mode` (live or not, unlike goal_in)."""
+        return z3.And(v.has_goal[b], v.gmode[b] == int(mode))
 
     def slot_promised(self, v: StateVars, a: int, s: int):
         key = ("sp", a, s)
@@ -368,6 +379,9 @@ class Encoding:
 
     def guard_expand_goal(self, v: StateVars, a: int) -> z3.BoolRef:
         return self.goal_in(v, a, Mode.SELECTED)
+
+    def guard_share_promises(self, v: StateVars, a: int) -> z3.BoolRef:
+        return z3.And(self.live(v, a), self.sharing(v, a))
 
     def untried(self, v: StateVars, a: int) -> z3.BoolRef:
         """executive._untried: COMMITTED, nothing acquired, asked for or rejected."""
@@ -513,8 +527,7 @@ class Encoding:
             out.append((z3.And(notst, v.phase[a] == int(Phase.CYCLE_WAIT)),
                         v.cycle_start[a] + self.time(o.reformulate_after + 1)))
             if o.latency > 0:   # a late answer may arrive in any second up to its deadline
-                asking = _or([v.pend[a][r] for r in self.scn.resources]
-                             + [v.gmode[a] == int(Mode.SELECTED)])
+                asking = v.asked[a] != self.none_time()
                 out.append((z3.And(notst, v.has_goal[a], asking), v.now + self.time(1)))
             disp = z3.And(notst, v.has_goal[a], v.gmode[a] == int(Mode.DISPATCHED))
             out.append((z3.And(disp, v.running[a]), v.ends_at[a]))
@@ -776,6 +789,15 @@ class Encoding:
                 u[v.req[a][r]] = z3.Or(v.req[a][r], v.delayed[a][r])
         for t in self.scn.agent_slots[a]:
             u[v.cand[a][t]] = False
+        if self.scn.options.latency > 0:   # executive.shares_late
+            late = _or(v.gslot[a] == t for t in self.scn.agent_slots[a]
+                       if shares_late(self.scn, t))
+            u[v.asked[a]] = z3.If(late, v.now, self.none_time())
+        return u
+
+    def effect_share_promises(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        u = Writes(v)
+        u[v.asked[a]] = self.w.none_time
         return u
 
     def effect_finish_action(self, v: StateVars, a: int, sel: Selector) -> Writes:
@@ -819,6 +841,7 @@ class Encoding:
         u = self.withdraw(v, a, failed=True)
         u[v.gmode[a]], u[v.gout[a]] = int(Mode.FINISHED), int(Outcome.FAILED)
         u[v.running[a]], u[v.ends_at[a]] = False, self.w.none_time
+        u[v.asked[a]] = self.w.none_time
         return u
 
     def effect_fail_action(self, v: StateVars, a: int, sel: Selector) -> Writes:
@@ -830,6 +853,7 @@ class Encoding:
     def effect_complete_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:
         u = self.withdraw(v, a, failed=False)
         u[v.gmode[a]], u[v.gout[a]] = int(Mode.FINISHED), int(Outcome.COMPLETED)
+        u[v.asked[a]] = self.w.none_time
         return u
 
     def effect_retract_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:

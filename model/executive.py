@@ -101,13 +101,26 @@ def promises(scn: Scenario, s: State) -> list[Promise]:
 
 
 def visible_promises(scn: Scenario, s: State, a: int) -> list[Promise]:
-    """Promises agent `a` knows: all if promises are replicated, else only its own."""
+    """Promises agent `a` knows: its own, and if promises are replicated every other one that
+    has reached it (`replicated`)."""
     if not scn.options.use_promises:
         return []
     ps = promises(scn, s)
     if scn.options.replicate_promises:
-        return ps
+        return [p for p in ps if p.goal.agent == a or replicated(s, p)]
     return [p for p in ps if p.goal.agent == a]
+
+
+def sharing(s: State, b: int) -> bool:
+    """Agent b's DISPATCHED goal has activated its promises but they have not reached the
+    other agents yet (latency > 0: asked_at is the activation time, until share_promises)."""
+    g = s.agents[b].goal
+    return g is not None and g.mode == Mode.DISPATCHED and g.asked_at >= 0
+
+
+def replicated(s: State, p: Promise) -> bool:
+    """Other agents see `p`: an orphan (its goal is over), or its goal is not `sharing`."""
+    return p in s.agents[p.goal.agent].orphans or not sharing(s, p.goal.agent)
 
 
 def ref_key(ref: GoalRef) -> str:
@@ -317,6 +330,11 @@ def can_dispatch_goal(scn: Scenario, s: State, a: int) -> bool:
     return g is not None and g.required <= g.acquired
 
 
+def can_share_promises(scn: Scenario, s: State, a: int) -> bool:
+    """The dispatched goal's promises are active and not replicated yet (latency > 0)."""
+    return _live(s, a) and sharing(s, a)
+
+
 def can_acquire_delayed(scn: Scenario, s: State, a: int, r: str) -> bool:
     g = _goal(s, a, Mode.DISPATCHED)
     if g is None or r not in g.delayed or r in g.acquired:
@@ -414,7 +432,7 @@ def _event_times(scn: Scenario, s: State) -> Iterator[int]:
         if ag.phase == Phase.CYCLE_WAIT:
             yield ag.cycle_start + scn.options.reformulate_after + 1
         g = ag.goal
-        if scn.options.latency > 0 and g is not None and (g.pending or g.mode == Mode.SELECTED):
+        if g is not None and g.asked_at >= 0:
             yield s.now + 1   # a late answer may arrive in any second up to its deadline
         if g is not None and g.mode == Mode.DISPATCHED:
             act = next_action(scn, g)
@@ -427,8 +445,9 @@ def _event_times(scn: Scenario, s: State) -> Iterator[int]:
 
 
 def answers_due(scn: Scenario, s: State, a: int) -> bool:
-    """The agent's pending answers (its plan, its lock answers) must arrive now: now ≥
-    asked_at + latency, or nothing is asked (asked_at -1: always so with latency 0)."""
+    """What the agent waits for (its plan, its lock answers, its promises' replication) must
+    arrive now: now ≥ asked_at + latency, or nothing is asked (asked_at -1: always so with
+    latency 0)."""
     g = s.agents[a].goal
     return g is None or g.asked_at < 0 or g.asked_at + scn.options.latency <= s.now
 
@@ -619,7 +638,21 @@ def effect_dispatch_goal(scn: Scenario, s: State, a: int) -> State:
     s = _release(s, a, drop)
     s = _set_agent(s, a, candidates=frozenset())
     return _set_goal(s, a, mode=Mode.DISPATCHED, dispatched_at=s.now, required=required,
-                     acquired=g.acquired - drop, waiting_since=s.now)
+                     acquired=g.acquired - drop, waiting_since=s.now,
+                     asked_at=s.now if shares_late(scn, g.slot) else -1)
+
+
+def shares_late(scn: Scenario, slot: int) -> bool:
+    """With latency > 0 and replicated promises, a dispatched goal of `slot` (one with promise
+    templates) reaches the other agents by share_promises, 0..latency seconds later."""
+    o = scn.options
+    return (o.latency > 0 and o.use_promises and o.replicate_promises
+            and bool(scn.slots[slot].promises))
+
+
+def effect_share_promises(scn: Scenario, s: State, a: int) -> State:
+    """share_promise: the goal's active promises are replicated to every other agent."""
+    return _set_goal(s, a, asked_at=-1)
 
 
 def effect_acquire_delayed(scn: Scenario, s: State, a: int, r: str) -> State:
@@ -658,7 +691,8 @@ def effect_finish_action(scn: Scenario, s: State, a: int) -> State:
 
 def _fail(scn: Scenario, s: State, a: int) -> State:
     s = _withdraw_promises(scn, s, a, failed=True)
-    return _set_goal(s, a, mode=Mode.FINISHED, outcome=Outcome.FAILED, running=False, ends_at=-1)
+    return _set_goal(s, a, mode=Mode.FINISHED, outcome=Outcome.FAILED, running=False, ends_at=-1,
+                     asked_at=-1)
 
 
 def effect_fail_action(scn: Scenario, s: State, a: int) -> State:
@@ -673,7 +707,7 @@ def effect_timeout_action(scn: Scenario, s: State, a: int) -> State:
 
 def effect_complete_goal(scn: Scenario, s: State, a: int) -> State:
     s = _withdraw_promises(scn, s, a, failed=False)
-    return _set_goal(s, a, mode=Mode.FINISHED, outcome=Outcome.COMPLETED)
+    return _set_goal(s, a, mode=Mode.FINISHED, outcome=Outcome.COMPLETED, asked_at=-1)
 
 
 def effect_retract_goal(scn: Scenario, s: State, a: int) -> State:
@@ -733,7 +767,7 @@ GUARDS: dict[str, Callable[..., bool]] = {
     "request_locks": can_request_locks,
     "reject_goal": can_reject_goal, "grant_lock": can_grant_lock,
     "reject_lock": can_reject_lock, "release_on_reject": can_release_on_reject,
-    "dispatch_goal": can_dispatch_goal,
+    "dispatch_goal": can_dispatch_goal, "share_promises": can_share_promises,
     "finish_action": can_finish_action, "fail_action": can_fail_action,
     "timeout_action": can_timeout_action, "complete_goal": can_complete_goal,
     "retract_goal": can_retract_goal, "reformulate_maintain": can_reformulate_maintain,
@@ -748,7 +782,7 @@ EFFECTS: dict[str, Callable[..., State]] = {
     "request_locks": effect_request_locks,
     "reject_goal": effect_reject_goal, "grant_lock": effect_grant_lock,
     "reject_lock": effect_reject_lock, "release_on_reject": effect_release_on_reject,
-    "dispatch_goal": effect_dispatch_goal,
+    "dispatch_goal": effect_dispatch_goal, "share_promises": effect_share_promises,
     "finish_action": effect_finish_action, "fail_action": effect_fail_action,
     "timeout_action": effect_timeout_action, "complete_goal": effect_complete_goal,
     "retract_goal": effect_retract_goal, "reformulate_maintain": effect_reformulate_maintain,

@@ -53,8 +53,10 @@ class Goal:
     `waiting_since` is when the next action became next (for the pending timeout).
     `pending` are the mutexes asked for and not yet answered, `lock_rejected` says an answer
     was a rejection (per-mutex locks, cx.md §3.2; always empty/false with atomic locks).
-    `asked_at` is when those requests went out, kept while any is pending and only with
-    `Options.latency` > 0 (the answers are due by asked_at + latency); -1 otherwise.
+    `asked_at` is, with `Options.latency` > 0, when the goal's outstanding asynchronous
+    request went out: its plan while SELECTED, its lock requests while any is pending, the
+    replication of its promises while DISPATCHED; the answer is due by asked_at + latency.
+    -1 when nothing is outstanding (always with latency 0).
     `achieved` is a history (ghost) field for the promises_achieved claim: the templates whose
     literal was in effect in the agent's view in some state in which the promise existed.
     """

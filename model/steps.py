@@ -45,6 +45,8 @@ STEPS: tuple[StepKind, ...] = (
     StepKind("reject_goal", "agent", None, True, "a required resource is held: REJECTED"),
     StepKind("dispatch_goal", "agent", None, True,
              "DISPATCHED: promises issued, delayed resources requested"),
+    StepKind("share_promises", "agent", None, True,
+             "latency: the dispatched goal's promises reach the other agents", latent=True),
     StepKind("finish_action", "agent", None, True, "the running action ends; its effects apply"),
     StepKind("fail_action", "agent", None, True, "the running action ends FAILED; the goal fails"),
     StepKind("timeout_action", "agent", None, True,

@@ -250,6 +250,11 @@ class ExecutiveMachine(RuleBasedStateMachine):
     def dispatch_goal(self, data: st.DataObject) -> None:
         self.take("dispatch_goal", data)
 
+    @precondition(lambda self: self.steps_of("share_promises"))
+    @rule(data=st.data())
+    def share_promises(self, data: st.DataObject) -> None:
+        self.take("share_promises", data)
+
     @precondition(lambda self: self.steps_of("acquire_delayed"))
     @rule(data=st.data())
     def acquire_delayed(self, data: st.DataObject) -> None:
