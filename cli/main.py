@@ -105,6 +105,8 @@ def _scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
         opts = replace(opts, pending_timeout=timeout)
     if getattr(args, "semantics", None):
         opts = replace(opts, semantics=args.semantics)
+    if getattr(args, "latency", None) is not None:
+        opts = replace(opts, latency=args.latency)
     if getattr(args, "may_stall", None):
         spec = _with_stalls(spec, args.may_stall)
     return compile_scenario(replace(spec, options=opts))
@@ -137,6 +139,9 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
                    help="xenonite, or a file that declares it (default 5)")
     p.add_argument("--semantics", choices=("cx", "paper"), default=None,
                    help="named semantics (default: cx, what the CX code does)")
+    p.add_argument("--latency", type=_integer(0), default=None, metavar="SECONDS",
+                   help="lock answers, plans and promise replication may arrive up to this "
+                        "many seconds late (default: the scenario's, 0 for built-ins)")
 
 
 # ------------------------------------------------------------------------------------ simulate
@@ -457,7 +462,8 @@ def _scenario_args(args: argparse.Namespace) -> dict:
     xen = args.scenario == "xenonite"
     sizes = {k: (getattr(args, k, None) or v) if xen else None for k, v in XENONITE_DEFAULTS.items()}
     return {"scenario": args.scenario, **sizes,
-            **{k: getattr(args, k, None) for k in ("semantics", "pending_timeout", "no_timeouts")},
+            **{k: getattr(args, k, None) for k in ("semantics", "pending_timeout", "no_timeouts",
+                                                    "latency")},
             **file_meta(args),
             **({"may_stall": list(args.may_stall)} if getattr(args, "may_stall", None) else {})}
 
@@ -531,7 +537,8 @@ def _replay_scenario(sa: dict, src: str) -> Scenario:
 
 _REPLAY_ARGS: dict[str, tuple[type, ...]] = {
     "scenario": (str,), "configuration": (str,), "robots": (int,), "containers": (int,),
-    "semantics": (str,), "pending_timeout": (int,), "no_timeouts": (bool,), "may_stall": (list,)}
+    "semantics": (str,), "pending_timeout": (int,), "no_timeouts": (bool,), "may_stall": (list,),
+    "latency": (int,)}
 
 
 def _replay_namespace(sa: dict) -> argparse.Namespace:
@@ -553,7 +560,7 @@ def _replay_namespace(sa: dict) -> argparse.Namespace:
                               robots=given("robots", 3) if xen else None,
                               containers=given("containers", 5) if xen else None,
                               semantics=sa.get("semantics"), pending_timeout=sa.get("pending_timeout"),
-                              no_timeouts=bool(sa.get("no_timeouts")),
+                              no_timeouts=bool(sa.get("no_timeouts")), latency=sa.get("latency"),
                               may_stall=[str(r) for r in sa.get("may_stall") or []])
 
 

@@ -1,6 +1,7 @@
 """Scenario parameters a sweep varies, by name, and what each one changes in a ScenarioSpec.
 
-Names (docs/sweeps.md): ``pending_timeout`` (Options.pending_timeout); ``lookahead[C]`` (the
+Names (docs/sweeps.md): ``pending_timeout`` (Options.pending_timeout); ``latency``
+(Options.latency: how late lock answers, plans and promise replication may be); ``lookahead[C]`` (the
 lookahead of goal class C, or of every class of family C); ``offset[C:i]`` (the offset of
 promise i of class or family C); ``duration[a]`` (both duration bounds of action a) and
 ``duration_max[a]`` (its upper bound); ``robots`` and ``containers`` (xenonite only: they
@@ -38,7 +39,7 @@ def base_spec(scenario: str, xenonite_args: Mapping[str, object],
 
 def parameter_names(spec: ScenarioSpec, xenonite: bool) -> list[str]:
     """Every parameter name that exists for this scenario (families written once)."""
-    names = ["pending_timeout"] + (list(SIZES) if xenonite else [])
+    names = ["pending_timeout", "latency"] + (list(SIZES) if xenonite else [])
     classes = _class_keys(spec)
     names += [f"lookahead[{c}]" for c in classes]
     for c in classes:
@@ -74,8 +75,8 @@ def apply_params(spec: ScenarioSpec, params: Mapping[str, int]) -> ScenarioSpec:
     for name, value in params.items():
         if name in SIZES:
             continue
-        if name == "pending_timeout":
-            spec = replace(spec, options=replace(spec.options, pending_timeout=value))
+        if name in ("pending_timeout", "latency"):
+            spec = replace(spec, options=replace(spec.options, **{name: value}))
             continue
         m = _INDEXED.match(name)
         assert m is not None, name

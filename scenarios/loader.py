@@ -760,6 +760,8 @@ class _Builder:
             elif h == "promise-expiry" and len(o.items) == 2 \
                     and o.items[1].text in ("by-promiser", "global"):
                 kw["promise_expiry"] = o.items[1].text
+            elif h == "latency":
+                kw["latency"] = self._count(o, "a latency in seconds")
             elif h == "pending-timeout" and len(o.items) == 2:
                 kw["pending_timeout"] = (None if o.items[1].text == "none" else
                                          self._count(o, "a pending timeout in seconds"))
@@ -772,8 +774,8 @@ class _Builder:
             else:
                 raise o.error("expected (semantics cx|paper), (replicate-promises yes|no), "
                               "(promise-resources yes|no), (locks per-mutex|atomic), "
-                              "(promise-expiry by-promiser|global), (pending-timeout S|none) or "
-                              "(planted-bug NAME...)")
+                              "(promise-expiry by-promiser|global), (pending-timeout S|none), "
+                              "(latency S) or (planted-bug NAME...)")
         return Options(**kw)
 
 

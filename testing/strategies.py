@@ -211,8 +211,8 @@ def goal_class_specs(draw: DrawFn, name: str, atoms: Atoms, actions: Sequence[Ac
 @st.composite
 def options(draw: DrawFn) -> Options:
     """Both semantics, promises on/off, replication, PROMISE-r resources, pending timeout,
-    MAINTAIN frequency, lock protocol, promise expiry; never a planted bug.  The CX defaults
-    come first."""
+    MAINTAIN frequency, lock protocol, promise expiry, latency; never a planted bug.  The CX
+    defaults (latency 0 for checking) come first."""
     return Options(semantics=draw(st.sampled_from(["cx", "paper"])),
                    use_promises=draw(st.sampled_from([True, True, True, False])),
                    replicate_promises=draw(st.sampled_from([True, False])),
@@ -220,7 +220,8 @@ def options(draw: DrawFn) -> Options:
                    pending_timeout=draw(timeouts()),
                    reformulate_after=draw(st.sampled_from([1, 0, 2])),
                    locks=draw(st.sampled_from(["per-mutex", "atomic"])),
-                   promise_expiry=draw(st.sampled_from(["by-promiser", "global"])))
+                   promise_expiry=draw(st.sampled_from(["by-promiser", "global"])),
+                   latency=draw(st.sampled_from([0, 0, 1, 2])))
 
 
 # --------------------------------------------------------------------------------------------
@@ -397,6 +398,7 @@ def describe_spec(spec: ScenarioSpec) -> str:
     lines = [f"scenario {spec.name}: semantics={o.semantics} promises={o.use_promises} "
              f"replicate={o.replicate_promises} promise_resources={o.promise_resources} "
              f"pending_timeout={o.pending_timeout} reformulate_after={o.reformulate_after} "
+             f"locks={o.locks} expiry={o.promise_expiry} latency={o.latency} "
              f"horizon={spec.horizon}"]
     shared = " ".join(atom_text(a) for a in spec.shared_facts) or "-"
     lines.append(f"  initially {shared}")

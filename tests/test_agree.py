@@ -19,13 +19,17 @@ from promisecheck.scenarios.catalogue import CATALOGUE, entry
 from promisecheck.testing.agree import z3_successors
 
 SMALL = [e.name for e in CATALOGUE]
-_ENC: dict[str, Encoding] = {}
+LATE = ("scenario3", "scenario4", "mutual-rejection", "promise-late",
+        "bug-no-timeout-promiser-fails", "bug-timeout-shorter-than-promise")
+"""Entries checked again with Options.latency > 0 (answers, plans, replication late)."""
+_ENC: dict[tuple[str, int], Encoding] = {}
 
 
-def _enc(name: str) -> Encoding:
-    if name not in _ENC:
-        _ENC[name] = Encoding(entry(name).scenario())
-    return _ENC[name]
+def _enc(name: str, latency: int = 0) -> Encoding:
+    if (name, latency) not in _ENC:
+        scn = entry(name).scenario()
+        _ENC[name, latency] = Encoding(scn.with_options(latency=latency) if latency else scn)
+    return _ENC[name, latency]
 
 
 def _walk(enc: Encoding, seed: int, length: int):
@@ -61,6 +65,31 @@ def test_simulated_runs_are_paths_of_the_encoding(name: str, seed: int) -> None:
         solver.add(enc.transition(i), enc.step_equals(i, step),
                    state_equals(enc.sv(i + 1), encode_state(enc.lay, s2)))
     assert solver.check() == z3.sat, (name, seed, len(run.steps))
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(name=st.sampled_from(LATE), latency=st.sampled_from([1, 2]),
+       seed=st.integers(0, 10_000), length=st.integers(0, 40))
+def test_one_step_agreement_with_latency(name: str, latency: int, seed: int, length: int) -> None:
+    enc = _enc(name, latency)
+    s = _walk(enc, seed, length).final
+    got = z3_successors(enc, s)
+    want = set(successors(enc.scn, s))
+    assert got == want, (name, latency, s.now, sorted(x.label() for x, _ in got ^ want))
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(name=st.sampled_from(LATE), latency=st.sampled_from([1, 2]), seed=st.integers(0, 10_000))
+def test_simulated_runs_are_paths_of_the_encoding_with_latency(name: str, latency: int,
+                                                               seed: int) -> None:
+    enc = _enc(name, latency)
+    run = _walk(enc, seed, 40)
+    solver = z3.Solver()
+    solver.add(enc.init(enc.sv(0)))
+    for i, (step, s2) in enumerate(zip(run.steps, run.states[1:])):
+        solver.add(enc.transition(i), enc.step_equals(i, step),
+                   state_equals(enc.sv(i + 1), encode_state(enc.lay, s2)))
+    assert solver.check() == z3.sat, (name, latency, seed, len(run.steps))
 
 
 def test_xenonite_small_states_agree() -> None:

@@ -45,13 +45,18 @@ SLOW_VERDICT_RUNS = tuple((e.name, e.depth) for e in CATALOGUE
 PLANTED = tuple(e.name for e in CATALOGUE if e.planted)
 
 
-def _scn(name: str) -> Scenario:
-    return entry(name).scenario()
+LATENCY_RUNS = (("scenario3", 1, 10), ("mutual-rejection", 1, 8), ("promise-late", 2, 12))
+"""(entry, Options.latency, depth): counts and verdicts of BFS and BMC with late answers."""
+
+
+def _scn(name: str, latency: int = 0) -> Scenario:
+    scn = entry(name).scenario()
+    return scn.with_options(latency=latency) if latency else scn
 
 
 # ============================================================================ (a) counts
-def _assert_counts_agree(name: str, depth: int) -> None:
-    scn = _scn(name)
+def _assert_counts_agree(name: str, depth: int, latency: int = 0) -> None:
+    scn = _scn(name, latency)
     got = explore(scn, depth)
     want = bmc_reachable_counts(scn, depth)
     assert got.counts == want, (name, got.counts, want)
@@ -109,8 +114,8 @@ def _agree(bmc_status: str, bfs_status: str) -> bool:
     return bmc_status == bfs_status or (bmc_status == HOLDS_TO_DEPTH and bfs_status == PROVED)
 
 
-def _assert_same_verdicts(name: str, depth: int) -> None:
-    scn = _scn(name)
+def _assert_same_verdicts(name: str, depth: int, latency: int = 0) -> None:
+    scn = _scn(name, latency)
     want = bmc(scn, PROPERTIES, depth)
     got = {v.property: v for v in check_explicit(scn, PROPERTIES, depth)}
     for p in PROPERTIES:
@@ -127,6 +132,13 @@ def _assert_same_verdicts(name: str, depth: int) -> None:
 @pytest.mark.parametrize(("name", "depth"), VERDICT_RUNS)
 def test_same_verdicts_as_bmc(name: str, depth: int) -> None:
     _assert_same_verdicts(name, depth)
+
+
+@pytest.mark.parametrize(("name", "latency", "depth"), LATENCY_RUNS)
+def test_counts_and_verdicts_agree_with_bmc_with_latency(name: str, latency: int,
+                                                         depth: int) -> None:
+    _assert_counts_agree(name, COUNT_DEPTH, latency)
+    _assert_same_verdicts(name, depth, latency)
 
 
 @pytest.mark.slow

@@ -443,6 +443,20 @@ def catalogue_cases() -> st.SearchStrategy[Case]:
     return st.sampled_from(CATALOGUE).map(entry_case)
 
 
+def latency_case(e: Entry, latency: int) -> Case:
+    """A catalogue entry with Options.latency > 0: its expected verdicts are for latency 0,
+    so the claims every bug-free executive keeps are required."""
+    key = f"{e.name}@latency{latency}"
+    if key not in _ENCODINGS:
+        _ENCODINGS[key] = Encoding(e.scenario().with_options(latency=latency))
+    return Case(key, _ENCODINGS[key].scn, EXECUTIVE_INVARIANTS, e.depth, True, _ENCODINGS[key])
+
+
+def latency_cases() -> st.SearchStrategy[Case]:
+    unplanted = [e for e in CATALOGUE if not e.planted]
+    return st.builds(latency_case, st.sampled_from(unplanted), st.sampled_from([1, 2]))
+
+
 def random_cases(depth: int = 40, **sizes: object) -> st.SearchStrategy[Case]:
     """Random scenarios (plain and built for the handover), executive invariants required."""
     return st.one_of(scenarios(**sizes), scenarios(handover=True, **sizes)).map(
@@ -450,6 +464,7 @@ def random_cases(depth: int = 40, **sizes: object) -> st.SearchStrategy[Case]:
 
 
 CatalogueMachine = machine_for(catalogue_cases(), "CatalogueMachine")
+LatencyMachine = machine_for(latency_cases(), "LatencyMachine")
 RandomMachine = machine_for(random_cases(max_goal_classes=3), "RandomMachine")
 RandomMachineFullSize = machine_for(random_cases(60), "RandomMachineFullSize")
 
@@ -462,6 +477,10 @@ def runs(n: int, steps: int) -> settings:
 
 def test_catalogue_machine() -> None:
     run_state_machine_as_test(CatalogueMachine, settings=runs(20, 40))
+
+
+def test_latency_machine() -> None:
+    run_state_machine_as_test(LatencyMachine, settings=runs(10, 40))
 
 
 def test_random_machine() -> None:

@@ -39,10 +39,14 @@ LOOKAHEADS = (0, 1, 7, 31, 5000)
 EXTRA: dict[str, Mini] = {
     "failing-start": Mini(start_may_fail=True, options=Options(pending_timeout=30)),
     "handover": Mini(clean_needs_machine=True),
+    "latency": Mini(options=Options(latency=2)),
+    "latency-rejection": Mini(starters=("WALL-E", "R2D2"), cleaners=(),
+                              options=Options(latency=1)),
 }
 """Scenarios besides the catalogue's, without planted-bug flags (the catalogue's failure and
 handover scenarios carry one): a start-machine that may fail; CleanMachine needing M1, so
-R2D2 takes M1 over from WALL-E by the PROMISE-M1 handover in every run."""
+R2D2 takes M1 over from WALL-E by the PROMISE-M1 handover in every run; scenario3 with
+answers, plans and replication up to 2 s late; mutual-rejection's two starters with 1 s."""
 
 
 def scenario(key: str) -> Scenario:
