@@ -12,7 +12,7 @@ import pytest
 from snapshot_codec import decode_knobs, encode, field_hashes
 
 from promisecheck.cli.main import main
-from promisecheck.model.scenario import compile_scenario
+from promisecheck.model.scenario import Options, compile_scenario
 from promisecheck.model.simulate import simulate
 from promisecheck.scenarios import catalogue
 from promisecheck.scenarios.xenonite import xenonite_file, xenonite_spec
@@ -27,8 +27,17 @@ def _differences(old: dict, new) -> list[str]:
     test_xenonite_prunes_start_machine_in_apr2022_only)."""
     enc = encode(new)
     assert enc["$type"] == old["$type"] == "ScenarioSpec"
+    enc = {**enc, "options": _frozen_fields(old["options"], enc["options"])}
     return [f"{k}: {json.dumps(old.get(k))[:300]} != {json.dumps(enc.get(k))[:300]}"
             for k in sorted(set(old) | set(enc)) if k not in IGNORED and old.get(k) != enc.get(k)]
+
+
+def _frozen_fields(old: dict, new: dict) -> dict:
+    """The encoded Options without the fields added after the snapshot was frozen (latency)
+    while they hold their defaults: at its default such a field is the frozen behaviour; set
+    to anything else it stays and differs."""
+    defaults = encode(Options())
+    return {k: v for k, v in new.items() if k in old or v != defaults[k]}
 
 
 @pytest.mark.parametrize("case", SNAP["xenonite_spec"], ids=lambda c: "-".join(map(str, c["args"])))
@@ -61,6 +70,8 @@ def test_a_planted_difference_is_seen():
     changed = dataclasses.replace(spec, goal_classes=(g,) + spec.goal_classes[1:])
     old = next(c["spec"] for c in SNAP["xenonite_spec"] if c["args"] == ["apr2022", 3, 5, True])
     assert [d.split(":")[0] for d in _differences(old, changed)] == ["goal_classes"]
+    late = dataclasses.replace(spec, options=dataclasses.replace(spec.options, latency=1))
+    assert [d.split(":")[0] for d in _differences(old, late)] == ["options"]
     compiled = dataclasses.replace(compile_scenario(xenonite_spec("apr2022", 1, 2)), spec=None)
     moved = dataclasses.replace(compiled, slots=compiled.slots[1:])
     case = SNAP["xenonite_compiled"][0]
