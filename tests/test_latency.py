@@ -8,6 +8,7 @@ import pytest
 
 from promisecheck.cli.main import main
 from promisecheck.cli.scenario_files import starter_text
+from promisecheck.encodings.layout import max_jump, widths_for
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model.errors import InputError
 from promisecheck.model.executive import apply_step, enabled_steps, initial_state, successors
@@ -172,3 +173,26 @@ def test_latency_moves_the_promise_offset_that_is_kept(latency: int) -> None:
         b = bmc.bmc(_mini(latency, ready_offset=broken), ("promises_kept",), bad.depth)
         assert b["promises_kept"].status == VIOLATED and b["promises_kept"].depth == bad.depth, (
             b["promises_kept"].describe(), bad.depth)
+
+
+# ============================================================================ widths
+def test_times_hold_the_latest_deadline() -> None:
+    """asked + latency is a sum the transition computes: the time width holds it above the
+    horizon, so a deadline never wraps (widths_for adds the latency to its constants)."""
+    scn = _mini(65535)
+    w = widths_for(scn, 10)
+    assert w.none_time > 10 + 65535 + max_jump(scn), (w.time, w.none_time)
+    assert widths_for(_mini(0), 10).time < w.time
+
+
+@pytest.mark.parametrize("latency", [1, 255, 256, 65535, 65536])
+def test_bmc_agrees_with_bfs_near_each_power_of_two(latency: int) -> None:
+    """Deadlock freedom and promises_kept, depth 8, latencies around the powers of two."""
+    scn = _mini(latency)
+    props = ("deadlock_freedom", "promises_kept")
+    got = bmc.bmc(scn, props, 8)
+    want = {v.property: v for v in check_explicit(scn, props, 8)}
+    for p in props:
+        outcome = lambda v: ("violated" if v.status == VIOLATED else "not violated", v.depth)  # noqa: E731
+        assert outcome(got[p]) == outcome(want[p]), (latency, p, got[p].describe(),
+                                                     want[p].describe())
