@@ -294,8 +294,9 @@ def cmd_check(args: argparse.Namespace) -> int:
     if args.json:
         _print_json(args, scn, props, verdicts, certs)
     else:
+        late = f", latency {scn.options.latency} s" if scn.options.latency else ""
         print(f"\n{scn.name}  (engine {args.engine}, semantics {scn.options.semantics}, pending "
-              f"timeout {_timeout_text(scn)})")
+              f"timeout {_timeout_text(scn)}{late})")
         for p in props:
             print(f"  {p:<28} {verdicts[p].describe()}")
         for p, path in certs.items():

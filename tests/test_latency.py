@@ -72,6 +72,16 @@ def test_the_scenario_file_and_the_command_line_set_it(tmp_path, capsys) -> None
     assert '"status": "completed"' in out, out[-400:]
 
 
+def test_check_says_the_latency_and_finds_the_earlier_violation(capsys) -> None:
+    """promise-late at latency 1: R2D2 does not see WALL-E's promise before it is
+    replicated, so time may pass its valid-at after ten steps (at latency 0 at depth 13: R2D2
+    reacts to the promise in the second it appears, with urgent steps, before time moves)."""
+    code = main(["check", "promise-late", "--latency", "1", "--property", "promises_kept",
+                 "--depth", "10"])
+    out = capsys.readouterr().out
+    assert code == 1 and "latency 1 s)" in out and "violated at depth 10" in out, (code, out)
+
+
 def test_sweeps_vary_it() -> None:
     spec = entry("scenario4").scenario().spec
     assert "latency" in parameter_names(spec, xenonite=False)
