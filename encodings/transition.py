@@ -27,7 +27,7 @@ from promisecheck.encodings.layout import (
     horizon_for_depth,
     state_equals,
 )
-from promisecheck.model.executive import initial_state
+from promisecheck.model.executive import initial_state, shares_late
 from promisecheck.model.formula import Atom, GAnd, GAtom, GEq, GForall, GNode, GNot
 from promisecheck.model.scenario import ActionInstance, Plan, Scenario, is_promise_token, promise_token
 from promisecheck.model.state import Mode, Outcome, Phase, Step
@@ -258,10 +258,21 @@ class Encoding:
             agents = range(self.n) if o.replicate_promises else [a]
             for b in agents:
                 for p in self.all_promises(v, b):
-                    table.setdefault(p.atom, []).append(ZPromise(p.key, p.present, p.negated, p.valid))
+                    present = p.present
+                    if b != a and p.key[0] == "cur" and o.latency > 0:   # executive.replicated
+                        present = z3.And(present, z3.Not(self.sharing(v, b)))
+                    table.setdefault(p.atom, []).append(ZPromise(p.key, present, p.negated, p.valid))
         fn = lambda x: table.get(x, [])  # noqa: E731
         v.cache[key] = fn
         return fn
+
+    def sharing(self, v: StateVars, b: int) -> z3.BoolRef:
+        """executive.sharing: b's DISPATCHED goal's promises have not reached the others yet."""
+        return z3.And(self.goal_in_mode(v, b, Mode.DISPATCHED), v.asked[b] != self.none_time())
+
+    def goal_in_mode(self, v: StateVars, b: int, mode: Mode) -> z3.BoolRef:
+        """b has a goal in `mode` (live or not, unlike goal_in)."""
+        return z3.And(v.has_goal[b], v.gmode[b] == int(mode))
 
     def slot_promised(self, v: StateVars, a: int, s: int):
         key = ("sp", a, s)
@@ -365,6 +376,12 @@ class Encoding:
 
     def guard_retry_next_child(self, v: StateVars, a: int, s: int) -> z3.BoolRef:
         return z3.And(self.live(v, a), v.phase[a] == int(Phase.RETRYING), v.cand[a][s])
+
+    def guard_expand_goal(self, v: StateVars, a: int) -> z3.BoolRef:
+        return self.goal_in(v, a, Mode.SELECTED)
+
+    def guard_share_promises(self, v: StateVars, a: int) -> z3.BoolRef:
+        return z3.And(self.live(v, a), self.sharing(v, a))
 
     def untried(self, v: StateVars, a: int) -> z3.BoolRef:
         """executive._untried: COMMITTED, nothing acquired, asked for or rejected."""
@@ -474,12 +491,20 @@ class Encoding:
         return self.guard_of(v, kind, a, x)
 
     def urgent(self, v: StateVars) -> z3.BoolRef:
-        """Some urgent (progress) step is enabled."""
+        """Some urgent (progress) step is enabled and due."""
         key = ("urgent",)
         if key not in v.cache:
-            v.cache[key] = _or(self.any_enabled(v, BY_NAME[k], a) for k in PROGRESS_STEPS
-                               for a in self._agents(BY_NAME[k]))
+            v.cache[key] = _or(z3.And(self.any_enabled(v, BY_NAME[k], a), self.due(v, BY_NAME[k], a))
+                               for k in PROGRESS_STEPS for a in self._agents(BY_NAME[k]))
         return v.cache[key]
+
+    def due(self, v: StateVars, kind: StepKind, a: int | None) -> z3.BoolRef:
+        """executive.is_due: a latent row holds time back only once now ≥ asked + latency (or
+        nothing is asked); every other row, and every row with latency 0, always."""
+        d = self.scn.options.latency
+        if not kind.latent or d == 0:
+            return z3.BoolVal(True)
+        return z3.Or(v.asked[a] == self.none_time(), z3.UGE(v.now, v.asked[a] + self.time(d)))
 
     def _agents(self, kind: StepKind) -> Iterator[int | None]:
         return iter([None]) if kind.scope == "global" else iter(range(self.n))
@@ -501,6 +526,9 @@ class Encoding:
             notst = v.phase[a] != int(Phase.STALLED)
             out.append((z3.And(notst, v.phase[a] == int(Phase.CYCLE_WAIT)),
                         v.cycle_start[a] + self.time(o.reformulate_after + 1)))
+            if o.latency > 0:   # a late answer may arrive in any second up to its deadline
+                asking = v.asked[a] != self.none_time()
+                out.append((z3.And(notst, v.has_goal[a], asking), v.now + self.time(1)))
             disp = z3.And(notst, v.has_goal[a], v.gmode[a] == int(Mode.DISPATCHED))
             out.append((z3.And(disp, v.running[a]), v.ends_at[a]))
             has, t = self.timeout_of(v, a)
@@ -529,7 +557,7 @@ class Encoding:
         u = Writes(v)
         u[v.has_goal[a]] = u[v.gpb[a]] = u[v.running[a]] = False
         for var in (v.gslot, v.gmode, v.gout, v.gfat, v.gdat, v.gpfrom, v.variant, v.pos,
-                    v.ends_at, v.waiting):
+                    v.ends_at, v.waiting, v.asked):
             u[var[a]] = 0
         for c in range(self.n):
             u[v.from_cur[a][c]] = False
@@ -568,7 +596,7 @@ class Encoding:
         current = {b: z3.And(z3.Not(zp.sat), fg[b], self.promising(v, b)) for b in range(self.n)}
         u = Writes(v)
         u[v.has_goal[a]], u[v.gslot[a]], u[v.gfat[a]] = True, s, fat
-        u[v.gdat[a]] = u[v.ends_at[a]] = u[v.waiting[a]] = self.w.none_time
+        u[v.gdat[a]] = u[v.ends_at[a]] = u[v.waiting[a]] = u[v.asked[a]] = self.w.none_time
         u[v.gpb[a]] = z3.Not(zp.sat)
         u[v.gpfrom[a]] = z3.If(z3.Or(zp.sat, z3.Not(zp.from_.has)), self.none_time(), zp.from_.t)
         u[v.pos[a]], u[v.running[a]] = 0, False
@@ -588,7 +616,11 @@ class Encoding:
         u[v.lrej[a]] = False
         for var in v.ach[a].values():
             u[var] = False
-        self._commit_plan(v, a, slot, u)
+        if o.latency > 0:   # SELECTED: the plan is asked for now and arrives by expand_goal
+            u[v.gmode[a]], u[v.gout[a]] = int(Mode.SELECTED), int(Outcome.UNKNOWN)
+            u[v.variant[a]], u[v.asked[a]] = self.w.no_plan, v.now
+        else:
+            self._commit_plan(v, a, slot, u)
         return u
 
     def _commit_plan(self, v: StateVars, a: int, slot, u: Writes) -> None:
@@ -653,6 +685,22 @@ class Encoding:
             out.values[name] = _select(cases, per[slots[-1]].values[name])
         return out
 
+    def effect_expand_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        """executive.effect_expand_goal: the plan of the goal's slot in a's view now
+        (_commit_plan, an ite over a's slots); nothing is asked any more."""
+        per = {}
+        for s in self.scn.agent_slots[a]:
+            per[s] = Writes(v)
+            self._commit_plan(v, a, self.scn.slots[s], per[s])
+        u = Writes(v)
+        if per:
+            slots = list(per)
+            for name in per[slots[-1]].names():
+                cases = [(v.gslot[a] == s, per[s].values[name]) for s in slots[:-1]]
+                u.values[name] = _select(cases, per[slots[-1]].values[name])
+        u[v.asked[a]] = self.w.none_time
+        return u
+
     def effect_end_scenario(self, v: StateVars, sel: Selector) -> Writes:
         u = Writes(v)
         u[v.ended] = True
@@ -685,6 +733,8 @@ class Encoding:
     def effect_request_locks(self, v: StateVars, a: int, sel: Selector) -> Writes:
         """Per-mutex: every required mutex asked for; atomic: every one acquired."""
         u = Writes(v)
+        if self.scn.options.locks == "per-mutex" and self.scn.options.latency > 0:
+            u[v.asked[a]] = v.now
         for r in self.scn.resources:
             if self.scn.options.locks == "per-mutex":
                 u[v.pend[a][r]] = v.req[a][r]
@@ -701,7 +751,13 @@ class Encoding:
             u[v.owner[r]] = z3.If(this, self.small(a, v.owner[r]), v.owner[r])
             u[v.acq[a][r]] = z3.Or(this, v.acq[a][r])
             u[v.pend[a][r]] = z3.And(z3.Not(this), v.pend[a][r])
+        u[v.asked[a]] = self.asked_after(v, a, sel)
         return u
+
+    def asked_after(self, v: StateVars, a: int, sel: Selector) -> z3.BitVecRef:
+        """executive._asked_after: the request time stays while another answer is pending."""
+        rest = _or(z3.And(sel.res != i, v.pend[a][r]) for i, r in enumerate(self.scn.resources))
+        return z3.If(rest, v.asked[a], self.none_time())
 
     def effect_reject_lock(self, v: StateVars, a: int, sel: Selector) -> Writes:
         """executive.effect_reject_lock: the request is answered; the goal remembers it lost."""
@@ -709,6 +765,7 @@ class Encoding:
         for i, r in enumerate(self.scn.resources):
             u[v.pend[a][r]] = z3.And(sel.res != i, v.pend[a][r])
         u[v.lrej[a]] = True
+        u[v.asked[a]] = self.asked_after(v, a, sel)
         return u
 
     def effect_release_on_reject(self, v: StateVars, a: int, sel: Selector) -> Writes:
@@ -747,6 +804,15 @@ class Encoding:
                 u[v.req[a][r]] = z3.Or(v.req[a][r], v.delayed[a][r])
         for t in self.scn.agent_slots[a]:
             u[v.cand[a][t]] = False
+        if self.scn.options.latency > 0:   # executive.shares_late
+            late = _or(v.gslot[a] == t for t in self.scn.agent_slots[a]
+                       if shares_late(self.scn, t))
+            u[v.asked[a]] = z3.If(late, v.now, self.none_time())
+        return u
+
+    def effect_share_promises(self, v: StateVars, a: int, sel: Selector) -> Writes:
+        u = Writes(v)
+        u[v.asked[a]] = self.w.none_time
         return u
 
     def effect_finish_action(self, v: StateVars, a: int, sel: Selector) -> Writes:
@@ -790,6 +856,7 @@ class Encoding:
         u = self.withdraw(v, a, failed=True)
         u[v.gmode[a]], u[v.gout[a]] = int(Mode.FINISHED), int(Outcome.FAILED)
         u[v.running[a]], u[v.ends_at[a]] = False, self.w.none_time
+        u[v.asked[a]] = self.w.none_time
         return u
 
     def effect_fail_action(self, v: StateVars, a: int, sel: Selector) -> Writes:
@@ -801,6 +868,7 @@ class Encoding:
     def effect_complete_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:
         u = self.withdraw(v, a, failed=False)
         u[v.gmode[a]], u[v.gout[a]] = int(Mode.FINISHED), int(Outcome.COMPLETED)
+        u[v.asked[a]] = self.w.none_time
         return u
 
     def effect_retract_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:

@@ -103,13 +103,26 @@ def promises(scn: Scenario, s: State) -> list[Promise]:
 
 
 def visible_promises(scn: Scenario, s: State, a: int) -> list[Promise]:
-    """Promises agent `a` knows: all if promises are replicated, else only its own."""
+    """Promises agent `a` knows: its own, and if promises are replicated every other one that
+    has reached it (`replicated`)."""
     if not scn.options.use_promises:
         return []
     ps = promises(scn, s)
     if scn.options.replicate_promises:
-        return ps
+        return [p for p in ps if p.goal.agent == a or replicated(s, p)]
     return [p for p in ps if p.goal.agent == a]
+
+
+def sharing(s: State, b: int) -> bool:
+    """Agent b's DISPATCHED goal has activated its promises but they have not reached the
+    other agents yet (latency > 0: asked_at is the activation time, until share_promises)."""
+    g = s.agents[b].goal
+    return g is not None and g.mode == Mode.DISPATCHED and g.asked_at >= 0
+
+
+def replicated(s: State, p: Promise) -> bool:
+    """Other agents see `p`: an orphan (its goal is over), or its goal is not `sharing`."""
+    return p in s.agents[p.goal.agent].orphans or not sharing(s, p.goal.agent)
 
 
 def ref_key(ref: GoalRef) -> str:
@@ -213,27 +226,43 @@ Expander = Callable[[Scenario, State, int, int], "tuple[ActionInstance, ...] | N
 
 def commit(scn: Scenario, s: State, a: int, slot_index: int,
            expander: Expander | None = None) -> Goal:
-    """FORMULATED → SELECTED → EXPANDED → COMMITTED (or SELECTED → FINISHED FAILED when there
-    is no plan: `fail_planning`).  Plans come from the plan library, or from `expander`."""
+    """FORMULATED → SELECTED, and with latency 0 at once EXPANDED → COMMITTED (or FINISHED
+    FAILED without a plan: `fail_planning`).  With latency > 0 the goal stays SELECTED, its
+    plan asked for at asked_at = now, until `expand_goal` delivers it."""
+    g = select_goal(scn, s, a, slot_index)
+    if scn.options.latency > 0:
+        return replace(g, asked_at=s.now)
+    return expand(scn, s, a, g, expander)
+
+
+def select_goal(scn: Scenario, s: State, a: int, slot_index: int) -> Goal:
+    """The SELECTED goal: from-goals, delayed and required resources are fixed now, at
+    formulation (cx.md §3.4); no plan yet."""
     slot = scn.slots[slot_index]
     promised = slot_promised(scn, s, a, slot)
     sat = promised.sat
     promised_from = -1 if sat or promised.from_ is None else promised.from_
     refs = _from_refs(scn, s, a, slot)
     delayed = delayed_resources(scn, s, a, refs, slot)
+    burst = s.agents[a].burst_at if s.agents[a].burst_at >= 0 else s.now
+    return Goal(slot_index, Mode.SELECTED, Outcome.UNKNOWN, burst, -1, refs, not sat,
+                promised_from, required_resources(scn, slot, delayed), frozenset(), delayed, -1,
+                0, False, -1, -1, ())
+
+
+def expand(scn: Scenario, s: State, a: int, g: Goal, expander: Expander | None = None) -> Goal:
+    """SELECTED → EXPANDED → COMMITTED with a plan from the plan library (or `expander`) in
+    the agent's view now, or FINISHED FAILED when there is none (`fail_planning`)."""
     plan: tuple = ()
     if expander is None:
-        variant = choose_plan(scn, s, a, slot)
+        variant = choose_plan(scn, s, a, scn.slots[g.slot])
         ok = variant >= 0
     else:
-        found = expander(scn, s, a, slot_index)
+        found = expander(scn, s, a, g.slot)
         variant, ok = -1, found is not None
         plan = found or ()
     mode, outcome = (Mode.COMMITTED, Outcome.UNKNOWN) if ok else (Mode.FINISHED, Outcome.FAILED)
-    burst = s.agents[a].burst_at if s.agents[a].burst_at >= 0 else s.now
-    return Goal(slot_index, mode, outcome, burst, -1, refs, not sat, promised_from,
-                required_resources(scn, slot, delayed), frozenset(), delayed, variant, 0,
-                False, -1, -1, plan)
+    return replace(g, mode=mode, outcome=outcome, plan_variant=variant, plan=plan, asked_at=-1)
 
 
 def plan_of(scn: Scenario, g: Goal) -> tuple[ActionInstance, ...]:
@@ -263,6 +292,11 @@ def _goal(s: State, a: int, mode: Mode) -> Goal | None:
 def can_formulate_goals(scn: Scenario, s: State, a: int, slot: int) -> bool:
     return (_live(s, a) and s.agents[a].phase == Phase.FORMULATING
             and slot in scn.agent_slots[a] and passes_formulation(scn, s, a, scn.slots[slot]))
+
+
+def can_expand_goal(scn: Scenario, s: State, a: int) -> bool:
+    """A plan was asked for (latency > 0) and has not arrived yet: the goal is SELECTED."""
+    return _goal(s, a, Mode.SELECTED) is not None
 
 
 def _untried(s: State, a: int) -> Goal | None:
@@ -308,6 +342,11 @@ def can_release_on_reject(scn: Scenario, s: State, a: int) -> bool:
 def can_dispatch_goal(scn: Scenario, s: State, a: int) -> bool:
     g = _goal(s, a, Mode.COMMITTED)
     return g is not None and g.required <= g.acquired
+
+
+def can_share_promises(scn: Scenario, s: State, a: int) -> bool:
+    """The dispatched goal's promises are active and not replicated yet (latency > 0)."""
+    return _live(s, a) and sharing(s, a)
 
 
 def can_acquire_delayed(scn: Scenario, s: State, a: int, r: str) -> bool:
@@ -407,6 +446,8 @@ def _event_times(scn: Scenario, s: State) -> Iterator[int]:
         if ag.phase == Phase.CYCLE_WAIT:
             yield ag.cycle_start + scn.options.reformulate_after + 1
         g = ag.goal
+        if g is not None and g.asked_at >= 0:
+            yield s.now + 1   # a late answer may arrive in any second up to its deadline
         if g is not None and g.mode == Mode.DISPATCHED:
             act = next_action(scn, g)
             if g.running:
@@ -417,11 +458,27 @@ def _event_times(scn: Scenario, s: State) -> Iterator[int]:
         yield due
 
 
+def answers_due(scn: Scenario, s: State, a: int) -> bool:
+    """What the agent waits for (its plan, its lock answers, its promises' replication) must
+    arrive now: now ≥ asked_at + latency, or nothing is asked (asked_at -1: always so with
+    latency 0)."""
+    g = s.agents[a].goal
+    return g is None or g.asked_at < 0 or g.asked_at + scn.options.latency <= s.now
+
+
+def is_due(scn: Scenario, s: State, st: Step) -> bool:
+    """An enabled step of a latent row (model/steps.py) holds time back only at its deadline;
+    every other step always does."""
+    return not BY_NAME[st.name].latent or answers_due(scn, s, st.agent)
+
+
 def time_may_advance(scn: Scenario, s: State) -> bool:
-    """Not ended, some event is due later, and no urgent step is enabled."""
+    """Not ended, some event is due later, and no urgent step is enabled (of a latent row:
+    none that is due)."""
     if s.ended or next_event(scn, s) is None:
         return False
-    return not any(st.name in PROGRESS_STEPS for st in discrete_steps(scn, s))
+    return not any(st.name in PROGRESS_STEPS and is_due(scn, s, st)
+                   for st in discrete_steps(scn, s))
 
 
 def can_advance_time(scn: Scenario, s: State, to: int) -> bool:
@@ -533,25 +590,39 @@ def effect_formulate_goals(scn: Scenario, s: State, a: int, slot: int,
     return _set_agent(s, a, phase=Phase.ACTIVE, candidates=passing - {slot}, goal=goal)
 
 
+def effect_expand_goal(scn: Scenario, s: State, a: int,
+                       expander: Expander | None = None) -> State:
+    """The plan arrives: expand_goal, commit_goal (or fail_planning)."""
+    return _set_agent(s, a, goal=expand(scn, s, a, s.agents[a].goal, expander))
+
+
 def effect_request_locks(scn: Scenario, s: State, a: int) -> State:
     """Per-mutex (the CX): one request per required mutex, all in flight, none answered yet.
     Atomic (the abstraction): every required mutex acquired at once."""
     g = s.agents[a].goal
     if scn.options.locks == "per-mutex":
-        return _set_goal(s, a, pending=g.required)
+        asked = s.now if scn.options.latency > 0 else -1
+        return _set_goal(s, a, pending=g.required, asked_at=asked)
     s = replace(s, locks=s.locks | {(r, a) for r in g.required})
     return _set_goal(s, a, acquired=g.required)
+
+
+def _asked_after(g: Goal, r: str) -> int:
+    """The request time stays while another answer is still pending (latency), else -1."""
+    return g.asked_at if g.pending - {r} else -1
 
 
 def effect_grant_lock(scn: Scenario, s: State, a: int, r: str) -> State:
     g = s.agents[a].goal
     s = replace(s, locks=s.locks | {(r, a)})
-    return _set_goal(s, a, pending=g.pending - {r}, acquired=g.acquired | {r})
+    return _set_goal(s, a, pending=g.pending - {r}, acquired=g.acquired | {r},
+                     asked_at=_asked_after(g, r))
 
 
 def effect_reject_lock(scn: Scenario, s: State, a: int, r: str) -> State:
     g = s.agents[a].goal
-    return _set_goal(s, a, pending=g.pending - {r}, lock_rejected=True)
+    return _set_goal(s, a, pending=g.pending - {r}, lock_rejected=True,
+                     asked_at=_asked_after(g, r))
 
 
 def effect_release_on_reject(scn: Scenario, s: State, a: int) -> State:
@@ -581,7 +652,21 @@ def effect_dispatch_goal(scn: Scenario, s: State, a: int) -> State:
     s = _release(s, a, drop)
     s = _set_agent(s, a, candidates=frozenset())
     return _set_goal(s, a, mode=Mode.DISPATCHED, dispatched_at=s.now, required=required,
-                     acquired=g.acquired - drop, waiting_since=s.now)
+                     acquired=g.acquired - drop, waiting_since=s.now,
+                     asked_at=s.now if shares_late(scn, g.slot) else -1)
+
+
+def shares_late(scn: Scenario, slot: int) -> bool:
+    """With latency > 0 and replicated promises, a dispatched goal of `slot` (one with promise
+    templates) reaches the other agents by share_promises, 0..latency seconds later."""
+    o = scn.options
+    return (o.latency > 0 and o.use_promises and o.replicate_promises
+            and bool(scn.slots[slot].promises))
+
+
+def effect_share_promises(scn: Scenario, s: State, a: int) -> State:
+    """share_promise: the goal's active promises are replicated to every other agent."""
+    return _set_goal(s, a, asked_at=-1)
 
 
 def effect_acquire_delayed(scn: Scenario, s: State, a: int, r: str) -> State:
@@ -620,7 +705,8 @@ def effect_finish_action(scn: Scenario, s: State, a: int) -> State:
 
 def _fail(scn: Scenario, s: State, a: int) -> State:
     s = _withdraw_promises(scn, s, a, failed=True)
-    return _set_goal(s, a, mode=Mode.FINISHED, outcome=Outcome.FAILED, running=False, ends_at=-1)
+    return _set_goal(s, a, mode=Mode.FINISHED, outcome=Outcome.FAILED, running=False, ends_at=-1,
+                     asked_at=-1)
 
 
 def effect_fail_action(scn: Scenario, s: State, a: int) -> State:
@@ -635,7 +721,7 @@ def effect_timeout_action(scn: Scenario, s: State, a: int) -> State:
 
 def effect_complete_goal(scn: Scenario, s: State, a: int) -> State:
     s = _withdraw_promises(scn, s, a, failed=False)
-    return _set_goal(s, a, mode=Mode.FINISHED, outcome=Outcome.COMPLETED)
+    return _set_goal(s, a, mode=Mode.FINISHED, outcome=Outcome.COMPLETED, asked_at=-1)
 
 
 def effect_retract_goal(scn: Scenario, s: State, a: int) -> State:
@@ -691,10 +777,11 @@ def effect_stall_agent(scn: Scenario, s: State, a: int) -> State:
 
 GUARDS: dict[str, Callable[..., bool]] = {
     "end_scenario": can_end_scenario, "formulate_goals": can_formulate_goals,
-    "retry_next_child": can_retry_next_child, "request_locks": can_request_locks,
+    "retry_next_child": can_retry_next_child, "expand_goal": can_expand_goal,
+    "request_locks": can_request_locks,
     "reject_goal": can_reject_goal, "grant_lock": can_grant_lock,
     "reject_lock": can_reject_lock, "release_on_reject": can_release_on_reject,
-    "dispatch_goal": can_dispatch_goal,
+    "dispatch_goal": can_dispatch_goal, "share_promises": can_share_promises,
     "finish_action": can_finish_action, "fail_action": can_fail_action,
     "timeout_action": can_timeout_action, "complete_goal": can_complete_goal,
     "retract_goal": can_retract_goal, "reformulate_maintain": can_reformulate_maintain,
@@ -705,20 +792,21 @@ GUARDS: dict[str, Callable[..., bool]] = {
 
 EFFECTS: dict[str, Callable[..., State]] = {
     "end_scenario": effect_end_scenario, "formulate_goals": effect_formulate_goals,
-    "retry_next_child": effect_retry_next_child, "request_locks": effect_request_locks,
+    "retry_next_child": effect_retry_next_child, "expand_goal": effect_expand_goal,
+    "request_locks": effect_request_locks,
     "reject_goal": effect_reject_goal, "grant_lock": effect_grant_lock,
     "reject_lock": effect_reject_lock, "release_on_reject": effect_release_on_reject,
-    "dispatch_goal": effect_dispatch_goal,
+    "dispatch_goal": effect_dispatch_goal, "share_promises": effect_share_promises,
     "finish_action": effect_finish_action, "fail_action": effect_fail_action,
     "timeout_action": effect_timeout_action, "complete_goal": effect_complete_goal,
     "retract_goal": effect_retract_goal, "reformulate_maintain": effect_reformulate_maintain,
     "acquire_delayed": effect_acquire_delayed, "start_action": effect_start_action,
     "stall_agent": effect_stall_agent, "advance_time": effect_advance_time,
 }
-"""Each row's effect, with the guard's arguments; the two that commit to a goal also take
+"""Each row's effect, with the guard's arguments; the three that may expand a goal also take
 the planner `expander`."""
 
-_EXPANDING = frozenset({"formulate_goals", "retry_next_child"})
+_EXPANDING = frozenset({"formulate_goals", "retry_next_child", "expand_goal"})
 _ARG_TYPES = {"goal": int, "duration": int, "to": int, "resource": str}
 
 

@@ -45,10 +45,13 @@ from promisecheck.proofs.verdict import (
 from promisecheck.properties.liveness import LIVENESS
 
 TIME_VARS = ("cycle_start", "burst_at", "gfat", "gdat", "gpfrom", "ends_at", "waiting",
-             "orph_valid")
-"""Base-name prefixes of the state variables that hold times (compared relative to now)."""
+             "orph_valid", "asked")
+"""Base-name prefixes of the state variables that hold times (compared relative to now).  A
+variable named by neither list is compared exactly: a lasso through it is then missed, never
+wrongly reported (every lasso is replayed).  tests/test_bmc_lasso.py checks every time
+variable of the layout is listed."""
 GOAL_VARS = ("gslot", "gmode", "gout", "gfat", "gdat", "gpb", "gpfrom", "variant", "pos",
-             "running", "ends_at", "waiting", "lrej")
+             "running", "ends_at", "waiting", "lrej", "asked")
 """Variables that mean something only while the agent has a goal."""
 
 

@@ -14,7 +14,7 @@ def _key(x: Any) -> str:
 
 
 ADDED_SINCE_SNAPSHOT: dict[str, tuple[str, ...]] = {
-    "Options": ("til_planning",),
+    "Options": ("til_planning", "latency"),
     "Plan": ("til_needs",),
 }
 """Dataclass fields added after the snapshots were frozen.  Each is encoded only when it

@@ -3,6 +3,7 @@ abstract graph (proofs/lasso.py) on scenarios small enough for both."""
 from __future__ import annotations
 
 import pytest
+import z3
 from hypothesis import HealthCheck, given, settings
 
 from promisecheck.cli.main import main
@@ -130,3 +131,18 @@ def test_a_bmc_lasso_is_one_the_explicit_search_also_finds(scn):
     for p in LIVE:
         if symbolic[p].status == VIOLATED and "states explored" in explicit[p].reason:
             assert explicit[p].status == VIOLATED, (p, symbolic[p].describe(), explicit[p].describe())
+
+
+def test_every_time_variable_of_the_layout_is_compared_relative_to_now():
+    """A new time variable left out of TIME_VARS would be compared exactly (lassos through
+    it missed); the layout's variables of the time width are now, references, or listed."""
+    from promisecheck.encodings.transition import Encoding
+    from promisecheck.proofs.bmc_lasso import TIME_VARS
+    from promisecheck.scenarios.catalogue import entry
+    enc = Encoding(entry("bug-take-delayed-resource").scenario())
+    width = enc.lay.w.time
+    assert all(v.size() != width for v in (enc.sv(0).gslot + enc.sv(0).phase)), "widths coincide"
+    times = {n for n, v in enc.sv(0).all_vars().items() if not z3.is_bool(v) and v.size() == width}
+    unlisted = {n for n in times if n != "now" and not n.startswith(TIME_VARS + ("from_fat",
+                                                                                 "orph_fat"))}
+    assert unlisted == set(), unlisted

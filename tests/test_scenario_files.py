@@ -63,6 +63,8 @@ def test_a_planted_difference_is_seen():
     assert [d.split(":")[0] for d in _differences(old, changed)] == ["goal_classes"]
     til = dataclasses.replace(spec, options=dataclasses.replace(spec.options, til_planning=True))
     assert [d.split(":")[0] for d in _differences(old, til)] == ["options"]   # a field added later
+    late = dataclasses.replace(spec, options=dataclasses.replace(spec.options, latency=1))
+    assert [d.split(":")[0] for d in _differences(old, late)] == ["options"]
     compiled = dataclasses.replace(compile_scenario(xenonite_spec("apr2022", 1, 2)), spec=None)
     moved = dataclasses.replace(compiled, slots=compiled.slots[1:])
     case = SNAP["xenonite_compiled"][0]
