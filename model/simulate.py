@@ -17,6 +17,7 @@ from promisecheck.model.executive import (
 )
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import GoalRef, Mode, Outcome, State, Step
+from promisecheck.model.steps import BY_NAME
 
 Chooser = Callable[[list[Step]], Step]
 
@@ -107,14 +108,24 @@ def cx_chooser(scn: Scenario) -> Chooser:
     reactions to quiescence, else the first agent in scenario order; the rule's salience
     (CX_SALIENCE); the goal of highest class priority, then the most recently formulated (a
     burst formulates in slot order, so the last slot); the first step `enabled_steps` lists
-    (the shortest duration, resources in name order).  Failure injection is never chosen."""
+    (the shortest duration, resources in name order).  Failure injection is never chosen.
+    With `latency` > 0 the asynchronous answers (lock answers, plans, promise replication)
+    arrive at their deadline, latency seconds after the request."""
     last_acted: dict[int, int] = {}
     count = [0]
+    late = scn.options.latency > 0
+
+    def phase(st: Step) -> int:
+        """With latency, an answer (a latent row) comes last, after time: while time may still
+        advance the answer is not due, so it arrives at its deadline, latency seconds late."""
+        if late and BY_NAME[st.name].latent:
+            return -1
+        return CX_PHASE.get(st.name, 1)
 
     def rank(indexed: tuple[int, Step]) -> tuple:
         i, st = indexed
         agent = -1 if st.agent is None else st.agent
-        return (CX_PHASE.get(st.name, 1), last_acted.get(agent, -1), -agent,
+        return (phase(st), last_acted.get(agent, -1), -agent,
                 CX_SALIENCE.get(st.name, 0), _goal_rank(scn, st), -i)
 
     def choose(steps: list[Step]) -> Step:

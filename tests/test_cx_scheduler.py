@@ -104,3 +104,18 @@ def test_simulate_xenonite_with_the_cx_scheduler(capsys):
         r = json.loads(capsys.readouterr().out)
         got[cfg] = (r["with_promises"]["makespan"], r["without_promises"]["makespan"])
     assert got == {"apr2022": (282, 300), "dec2021": (250, 272)}, got
+
+
+def test_with_latency_every_answer_arrives_at_its_deadline():
+    """With latency 2 the CX's answers (lock answers, plans, promise replication) come
+    exactly 2 s after the request under the cx scheduler, not at once (which the executive
+    also allows); with latency 0 the run is today's."""
+    from promisecheck.model.steps import BY_NAME
+    scn = catalogue.entry("scenario1").scenario().with_options(latency=2)
+    run = simulate(scn, 0, scheduler="cx")
+    answers = [(s.now, s.agents[st.agent].goal.asked_at) for st, s in zip(run.steps, run.states)
+               if BY_NAME[st.name].latent]
+    assert answers and all(now == asked + 2 for now, asked in answers), answers
+    plain = catalogue.entry("scenario1").scenario()
+    assert simulate(plain, 0, scheduler="cx").steps == simulate(
+        plain.with_options(latency=0), 0, scheduler="cx").steps
