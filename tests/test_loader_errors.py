@@ -132,7 +132,7 @@ def run_check(tmp: Path, capsys) -> tuple[int, str]:
     old = os.getcwd()
     os.chdir(tmp)
     try:
-        code = main(["check", S, "--depth", "1"])
+        code = main(["check", "--engine", "bmc", S, "--depth", "1"])
     finally:
         os.chdir(old)
     return code, capsys.readouterr().err
@@ -153,7 +153,7 @@ def test_bad_input_names_file_line_column(case, tmp_path, capsys):
 
 
 def test_the_starter_itself_is_accepted(tmp_path, capsys):
-    """The unedited starter passes check at depth 2 (so every case above fails by its edit)."""
+    """The unedited starter passes check (bmc, depth 1), so every case above fails by its edit."""
     _write(tmp_path)
     code, err = run_check(tmp_path, capsys)
     assert code == 0, err
