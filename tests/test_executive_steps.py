@@ -341,3 +341,63 @@ def test_completed_goal_leaves_its_dni_promise_under_cx(semantics: str, kept: bo
     got = [(p.atom, p.valid_at) for p in after.agents[WALLE].orphans]
     assert got == ([(("machine-in-state", ("M1", "READY")), 10)] if kept else []), got
     assert z3_successors(Encoding(scn), s) == set(successors(scn, s))
+
+
+def _stall_reachable(may_stall: bool | None) -> bool:
+    from promisecheck.model.executive import enabled_steps, successors
+    from promisecheck.model.scenario import (
+        ActionSpec,
+        AgentSpec,
+        GoalClassSpec,
+        PlanSpec,
+        PredicateSpec,
+        ScenarioSpec,
+    )
+    agent = AgentSpec("R1", "R1") if may_stall is None else AgentSpec("R1", "R1",
+                                                                       may_stall=may_stall)
+    spec = ScenarioSpec("no-stall", {"robot": ("R1",)}, (PredicateSpec("q", ()),),
+                        (ActionSpec("act1", (), (), (), (1, 1)),),
+                        (GoalClassSpec("G1", "G1", (("?r", "robot"),), "(not (q))", None, 0, (), (),
+                                       (PlanSpec((("act1", ()),)),)),),
+                        (agent,), (), (), "(q)", Options(), horizon=10)
+    scn = compile_scenario(spec)
+    frontier, seen = [initial_state(scn)], set()
+    for _ in range(8):
+        nxt = []
+        for s in frontier:
+            if any(st.name == "stall_agent" for st in enabled_steps(scn, s)):
+                return True
+            nxt += [t for _, t in successors(scn, s) if t not in seen]
+            seen.update(nxt)
+        frontier = nxt
+    return False
+
+
+def test_an_agent_spec_without_may_stall_cannot_stall() -> None:
+    """The default of AgentSpec.may_stall (the loader always sets it, so only a spec written
+    in Python, like the random scenarios', relies on it): within 8 steps an agent told it may
+    stall can, one not told cannot."""
+    assert _stall_reachable(True)
+    assert not _stall_reachable(None)
+
+
+def test_a_timer_effect_is_due_its_delay_after_the_action_ends() -> None:
+    """Dec-2021's start-machine arms the machine timer (READY 16 s after the action ends)."""
+    from promisecheck.model.simulate import simulate
+    from promisecheck.scenarios.xenonite import xenonite
+    scn = xenonite("dec2021", robots=1, containers=1)
+    run = simulate(scn, 0, scheduler="effects-first", max_steps=400)
+    armed = [(s.now, sorted(s2.timers - s.timers)) for st, s, s2
+             in zip(run.steps, run.states, run.states[1:]) if s2.timers - s.timers]
+    assert armed, "no timer was armed"
+    now, timers = armed[0]
+    assert {due for due, _, _ in timers} == {now + 16}, (now, timers)
+
+
+def test_an_unknown_predicate_in_an_initial_fact_is_named() -> None:
+    from promisecheck.model.errors import InputError
+    from promisecheck.model.scenario import AgentSpec, ScenarioSpec
+    spec = ScenarioSpec("bad-fact", {"robot": ("R1",)}, (), (), (), (AgentSpec("R1", "R1"),),
+                        (("nosuch", ("R1",)),), (), "(true)", Options(), horizon=5)
+    with pytest.raises(InputError, match="unknown predicate 'nosuch'"):
+        compile_scenario(spec)

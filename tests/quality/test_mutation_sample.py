@@ -3,10 +3,10 @@ of each core module against its fast tests, so the score cannot fall unnoticed.
 
 It runs `benchmarks/mutation.py` with a fixed seed and sample size, within a wall-clock
 budget, and asserts that no module has more surviving mutants than were measured on this
-sample (plus two, as the sample moves when the code does: the allowances were measured before
-this round's merges of per-mutex locks and liveness and must be re-measured with
-`python benchmarks/mutation.py --sample 5 --seed 1 --json`), and that the whole run kills most
-of what it tried.  Survivors only grow with the number tried, so a run cut short by the
+sample (plus two, as the sample moves when the code does; re-measure with `python
+benchmarks/mutation.py --sample 5 --seed 1 --json`), and that the whole run kills most of what
+it tried (equivalent mutants count as survivors there, hence a floor of 60 %).  Survivors only
+grow with the number tried, so a run cut short by the
 budget is judged fairly.  Needs the `mutation` extra (cosmic-ray).
 """
 from __future__ import annotations
@@ -22,16 +22,19 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE, SEED, BUDGET = 5, 1, 480.0
 SURVIVORS = {
-    "model/executive.py": 0,
+    "model/executive.py": 1,
     "model/formula.py": 1,
-    "model/state.py": 0,
+    "model/state.py": 1,
     "model/scenario.py": 0,
-    "encodings/transition.py": 2,
-    "encodings/layout.py": 0,
-    "properties/claims.py": 3,
+    "encodings/transition.py": 0,
+    "encodings/layout.py": 2,
+    "properties/claims.py": 2,
 }
-"""Survivors measured on this sample (all judged equivalent, docs/testing.md)."""
-SCORE_FLOOR = 0.75
+"""Survivors of this sample on the merged code of 16 December 2026 (`python benchmarks/mutation.py
+--sample 5 --seed 1 --budget 900 --json`, then scenario.py and executive.py again after the tests
+that kill their non-equivalent survivors were added); every one left is judged equivalent in
+docs/testing.md."""
+SCORE_FLOOR = 0.6
 """killed / tried over all modules; measured: see docs/testing.md."""
 
 
