@@ -103,9 +103,16 @@ def _step_query(system: UnboundedSystem, name: str, k: int, inv: z3.BoolRef) -> 
     return z3.And(parts)
 
 
+CHECK_MIN_S = 120.0
+"""Seconds each solver may take on one condition of a certificate, at least."""
+
+
 def _certified(system: UnboundedSystem, cert: Certificate, clock: _Clock, how: str) -> Verdict:
-    """PROVED only if z3 and Yices both confirm the certificate; else no verdict beyond BMC."""
-    check_certificate(system, cert, clock.left())
+    """PROVED only if z3 and Yices both confirm the certificate; else no verdict beyond BMC.
+    The re-check gets at least CHECK_MIN_S even when the prover has spent its budget: a proof
+    found is worth checking, and a starved check would say unknown (seen under load)."""
+    left = clock.left()
+    check_certificate(system, cert, None if left is None else max(left, CHECK_MIN_S))
     if cert.confirmed:
         return Verdict(cert.property, PROVED, cert.k, f"{how}; certificate re-checked by z3 and "
                        "yices", seconds=clock.elapsed(), certificate=cert)
