@@ -23,6 +23,7 @@ from test_random_scenarios import (
 )
 
 from promisecheck.encodings.transition import Encoding
+from promisecheck.model import scenario as sc
 from promisecheck.model.executive import (
     apply_step,
     choose_plan,
@@ -31,20 +32,7 @@ from promisecheck.model.executive import (
     successors,
 )
 from promisecheck.model.formula import GAnd, GAtom, GNot, GOr
-from promisecheck.model.scenario import (
-    ActionSpec,
-    AgentSpec,
-    ConditionSpec,
-    EffectSpec,
-    GoalClassSpec,
-    Options,
-    PlanSpec,
-    PredicateSpec,
-    PromiseSpec,
-    Scenario,
-    ScenarioSpec,
-    compile_scenario,
-)
+from promisecheck.model.scenario import Options, Scenario, compile_scenario
 from promisecheck.model.state import Mode, Outcome, State
 from promisecheck.model.til import condition_deadline, contradicts, required_literals
 from promisecheck.planning.solve import plan_goal
@@ -61,27 +49,27 @@ def door(offset: int, negated: bool = True, til: bool = True, pass_needs: str = 
     not; PASS's pass action needs `pass_needs` at start (or `when`: "all", "end")."""
     r = (("?r", "robot"),)
     actions = (
-        ActionSpec("shut", r, (ConditionSpec("start", "(and (self ?r) (open D))"),),
-                   (EffectSpec("open", ("D",), False),), (10, 10), 10),
-        ActionSpec("prep", r, (ConditionSpec("start", "(self ?r)"),),
-                   (EffectSpec("ready", ("?r",), True),), (5, 5), 5),
-        ActionSpec("pass", r, (ConditionSpec("start", "(and (self ?r) (ready ?r))"),
-                               ConditionSpec(when, pass_needs)),
-                   (EffectSpec("passed", ("?r",), True),), (2, 2), 2),
+        sc.ActionSpec("shut", r, (sc.ConditionSpec("start", "(and (self ?r) (open D))"),),
+                   (sc.EffectSpec("open", ("D",), False),), (10, 10), 10),
+        sc.ActionSpec("prep", r, (sc.ConditionSpec("start", "(self ?r)"),),
+                   (sc.EffectSpec("ready", ("?r",), True),), (5, 5), 5),
+        sc.ActionSpec("pass", r, (sc.ConditionSpec("start", "(and (self ?r) (ready ?r))"),
+                               sc.ConditionSpec(when, pass_needs)),
+                   (sc.EffectSpec("passed", ("?r",), True),), (2, 2), 2),
     )
     classes = (
-        GoalClassSpec("SHUT", "SHUT", r, "(and (closer ?r) (open D))", "(not (open D))", 0, (),
-                      (PromiseSpec("open", ("D",), negated, offset),),
-                      (PlanSpec((("shut", ("?r",)),)),)),
-        GoalClassSpec("PASS", "PASS", r, "(and (passer ?r) (not (passed ?r)))", pass_objective,
-                      0, (), (), (PlanSpec((("prep", ("?r",)), ("pass", ("?r",)))),)),
+        sc.GoalClassSpec("SHUT", "SHUT", r, "(and (closer ?r) (open D))", "(not (open D))", 0, (),
+                      (sc.PromiseSpec("open", ("D",), negated, offset),),
+                      (sc.PlanSpec((("shut", ("?r",)),)),)),
+        sc.GoalClassSpec("PASS", "PASS", r, "(and (passer ?r) (not (passed ?r)))", pass_objective,
+                      0, (), (), (sc.PlanSpec((("prep", ("?r",)), ("pass", ("?r",)))),)),
     )
-    preds = (PredicateSpec("self", ("robot",), False), PredicateSpec("closer", ("robot",)),
-             PredicateSpec("passer", ("robot",)), PredicateSpec("open", ("door",)),
-             PredicateSpec("alarm", ("door",)), PredicateSpec("ready", ("robot",)),
-             PredicateSpec("passed", ("robot",)))
-    agents = (AgentSpec("A", "A", (("self", ("A",)),)), AgentSpec("B", "B", (("self", ("B",)),)))
-    spec = ScenarioSpec("door", {"robot": ("A", "B"), "door": ("D",)}, preds, actions, classes,
+    preds = (sc.PredicateSpec("self", ("robot",), False), sc.PredicateSpec("closer", ("robot",)),
+             sc.PredicateSpec("passer", ("robot",)), sc.PredicateSpec("open", ("door",)),
+             sc.PredicateSpec("alarm", ("door",)), sc.PredicateSpec("ready", ("robot",)),
+             sc.PredicateSpec("passed", ("robot",)))
+    agents = (sc.AgentSpec("A", "A", (("self", ("A",)),)), sc.AgentSpec("B", "B", (("self", ("B",)),)))
+    spec = sc.ScenarioSpec("door", {"robot": ("A", "B"), "door": ("D",)}, preds, actions, classes,
                         agents, (OPEN,), (("closer", ("A",)), ("passer", ("B",))),
                         "(passed B)", Options(til_planning=til), horizon=60,
                         source="tests:door")
@@ -232,7 +220,7 @@ def test_the_stateful_machine_on_the_door_with_the_option_on() -> None:
 
 
 @st.composite
-def til_specs(draw: st.DrawFn) -> ScenarioSpec:
+def til_specs(draw: st.DrawFn) -> sc.ScenarioSpec:
     """A random scenario (testing/strategies.py; half of them built for the handover, where
     G2 is formulated from G1's promise) with the option on, one goal class (G2 in a handover
     scenario) made a planner class by giving it an objective, and G1, formulable at time 0,
@@ -253,7 +241,7 @@ def til_specs(draw: st.DrawFn) -> ScenarioSpec:
     j = 0   # G1, which the strategies make formulable at time 0
     offset = draw(st.integers(0, deadline + 2), label="offset")
     classes[j] = replace(classes[j], promises=classes[j].promises + (
-        PromiseSpec(pred, args, positive, offset),))
+        sc.PromiseSpec(pred, args, positive, offset),))
     return replace(spec, goal_classes=tuple(classes))
 
 
