@@ -275,6 +275,9 @@ def cmd_check(args: argparse.Namespace) -> int:
     for p in props:
         _refuse_unless(p in known, f"unknown property '{p}'; expected one of {', '.join(known)}")
     _check_engine_options(args)
+    _refuse_unless(args.liveness == "explicit" or any(p in LIVENESS_PROPERTIES for p in props),
+                   "--liveness applies to the liveness properties only "
+                   f"({', '.join(LIVENESS_PROPERTIES)})")
     outputs = checked_outputs(args.trace, args.timeline)
     started = time.monotonic()
     scn = _command_scenario(args)

@@ -146,3 +146,8 @@ def test_every_time_variable_of_the_layout_is_compared_relative_to_now():
     unlisted = {n for n in times if n != "now" and not n.startswith(TIME_VARS + ("from_fat",
                                                                                  "orph_fat"))}
     assert unlisted == set(), unlisted
+
+
+def test_liveness_bmc_without_a_liveness_property_is_refused(capsys):
+    assert main(["check", "scenario1", "--liveness", "bmc", "--depth", "2"]) == 3
+    assert "--liveness applies to the liveness properties only" in capsys.readouterr().err
