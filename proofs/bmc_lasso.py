@@ -199,7 +199,7 @@ def check_liveness_bmc(scn: Scenario, properties: tuple[str, ...], depth: int,
     """Per liveness property: violated (a replayed lasso of at most `depth` steps), no
     counterexample up to `depth`, or unknown (budget, interrupt, a rejected lasso)."""
     t0 = time.monotonic()
-    open_ = [p for p in properties]
+    open_ = list(properties)
     out: dict[str, Verdict] = {}
 
     def close_open(status, reached: int, reason: str = "") -> dict[str, Verdict]:

@@ -54,17 +54,22 @@ def test_one_step_agreement(name: str, seed: int, length: int) -> None:
     assert got == want, (name, s.now, sorted(x.name for x, _ in got ^ want))
 
 
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(name=st.sampled_from(SMALL), seed=st.integers(0, 10_000))
-def test_simulated_runs_are_paths_of_the_encoding(name: str, seed: int) -> None:
-    enc = _enc(name)
-    run = _walk(enc, seed, 40)
+def _is_path(enc, run) -> bool:
+    """The simulated run, step for step and state for state, is a path of the encoding."""
     solver = z3.Solver()
     solver.add(enc.init(enc.sv(0)))
     for i, (step, s2) in enumerate(zip(run.steps, run.states[1:])):
         solver.add(enc.transition(i), enc.step_equals(i, step),
                    state_equals(enc.sv(i + 1), encode_state(enc.lay, s2)))
-    assert solver.check() == z3.sat, (name, seed, len(run.steps))
+    return solver.check() == z3.sat
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(name=st.sampled_from(SMALL), seed=st.integers(0, 10_000))
+def test_simulated_runs_are_paths_of_the_encoding(name: str, seed: int) -> None:
+    enc = _enc(name)
+    run = _walk(enc, seed, 40)
+    assert _is_path(enc, run), (name, seed, len(run.steps))
 
 
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -84,12 +89,7 @@ def test_simulated_runs_are_paths_of_the_encoding_with_latency(name: str, latenc
                                                                seed: int) -> None:
     enc = _enc(name, latency)
     run = _walk(enc, seed, 40)
-    solver = z3.Solver()
-    solver.add(enc.init(enc.sv(0)))
-    for i, (step, s2) in enumerate(zip(run.steps, run.states[1:])):
-        solver.add(enc.transition(i), enc.step_equals(i, step),
-                   state_equals(enc.sv(i + 1), encode_state(enc.lay, s2)))
-    assert solver.check() == z3.sat, (name, latency, seed, len(run.steps))
+    assert _is_path(enc, run), (name, latency, seed, len(run.steps))
 
 
 def test_xenonite_small_states_agree() -> None:
