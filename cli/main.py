@@ -624,7 +624,7 @@ def cmd_pddl(args: argparse.Namespace) -> int:
 def cmd_catalogue(args: argparse.Namespace) -> int:
     from promisecheck.scenarios.catalogue import CATALOGUE
     for e in CATALOGUE:
-        bad = [p for p, v in e.expected.items() if v == "violated"]
+        bad = [p for p, v in {**e.expected, **e.liveness}.items() if v == "violated"]
         print(f"{e.name:<34} depth {e.depth:>3}  expected violated: {', '.join(bad) or '-'}\n"
               f"{'':<36}{e.description}")
     from promisecheck.scenarios.findings import FINDINGS

@@ -2,9 +2,11 @@
 
 The paper's running example (one machine, StartMachine and CleanMachine; Scenarios 1–4) and
 one planted bug per property.  The source of truth is the shipped files:
-`files/running-example.cx` and one `files/catalogue/NAME.cx` per entry, which extends it,
+`files/running-example.cx` and one `files/catalogue/NAME.cx` per entry, which extends it (or,
+for xenonite-start-machine-waits, the cut-down Xenonite `files/xenonite-one-machine.cx`),
 sets its parameters and states the expected verdicts (`expected[p]` is "holds", no
-counterexample up to `depth`, or "violated").  Every engine runs the whole catalogue
+counterexample up to `depth`, or "violated"; `liveness[p]` the same for the liveness
+properties an entry states, over its whole abstract graph).  Every engine runs the whole catalogue
 (tests/test_catalogue.py).  `Mini` and `mini_spec` build ad-hoc variants of the same file.
 """
 from __future__ import annotations
@@ -89,6 +91,9 @@ class Entry:
     depth: int = 40
     planted: str | None = None   # which property the planted bug is for
     slow: bool = False           # more than a minute of BMC: run with -m slow
+    liveness: dict[str, str] = field(default_factory=dict)
+    """The liveness verdicts the entry states (properties/liveness.py), over the whole
+    abstract graph: "violated" (a replayed fair lasso) or "holds" (every state explored)."""
 
     def scenario(self) -> Scenario:
         from promisecheck.scenarios.loader import load
@@ -103,7 +108,7 @@ def load_entry(name: str) -> Entry:
     if info is None:
         raise InputError("expected a (catalogue ...) clause", source=path)
     return Entry(name, info.description, path, dict(info.expected), info.depth, info.planted,
-                 info.slow)
+                 info.slow, dict(info.liveness))
 
 
 CATALOGUE: tuple[Entry, ...] = tuple(load_entry(n) for n in NAMES)

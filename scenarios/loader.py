@@ -44,12 +44,15 @@ CONNECTIVES = ("and", "or", "not", "imply", "forall", "exists", "=")
 
 @dataclass(frozen=True)
 class CatalogueInfo:
-    """What a catalogue entry adds to its scenario: the expected verdicts and depth."""
+    """What a catalogue entry adds to its scenario: the expected verdicts and depth.
+    `expected` has every safety property (default holds); `liveness` only the liveness
+    properties the entry states a verdict for (over its whole abstract graph)."""
     description: str
     depth: int
     expected: Mapping[str, str]
     planted: str | None
     slow: bool
+    liveness: Mapping[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -230,7 +233,10 @@ def _catalogue(c: Sx | None, env: Env) -> CatalogueInfo | None:
     if c is None:
         return None
     from promisecheck.properties.claims import PROPERTIES
+    from promisecheck.properties.liveness import LIVENESS_PROPERTIES
+    known = PROPERTIES + LIVENESS_PROPERTIES
     desc, depth, planted, slow, expected = "", 40, None, False, {p: "holds" for p in PROPERTIES}
+    liveness: dict[str, str] = {}
     for o in c.items[1:]:
         h = o.head
         if h == "description" and len(o.items) == 2 and o.items[1].quoted:
@@ -238,7 +244,7 @@ def _catalogue(c: Sx | None, env: Env) -> CatalogueInfo | None:
         elif h == "depth" and len(o.items) == 2:
             depth = whole(o.items[1], "a depth")
         elif h == "planted" and len(o.items) == 2:
-            planted = _property(o.items[1], PROPERTIES)
+            planted = _property(o.items[1], known)
         elif h == "slow" and len(o.items) == 1:
             slow = True
         elif h == "expect":
@@ -246,11 +252,12 @@ def _catalogue(c: Sx | None, env: Env) -> CatalogueInfo | None:
                 if not e.is_list or len(e.items) != 2 or \
                         e.items[1].text not in ("holds", "violated"):
                     raise e.error("expected (PROPERTY holds|violated)")
-                expected[_property(e.items[0], PROPERTIES)] = e.items[1].text
+                p = _property(e.items[0], known)
+                (liveness if p in LIVENESS_PROPERTIES else expected)[p] = e.items[1].text
         else:
             raise o.error('expected (description "..."), (depth N), (planted PROPERTY), '
                           "(slow) or (expect (PROPERTY holds|violated)...)")
-    return CatalogueInfo(desc, depth, expected, planted, slow)
+    return CatalogueInfo(desc, depth, expected, planted, slow, liveness)
 
 
 def _property(n: Sx, known: tuple[str, ...]) -> str:
