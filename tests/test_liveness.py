@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -12,7 +13,7 @@ from promisecheck.cli.main import main
 from promisecheck.model.abstraction import abstract_state, abstract_step
 from promisecheck.model.executive import successors
 from promisecheck.model.scenario import Scenario, compile_scenario
-from promisecheck.model.state import AgentState, Goal, GoalRef, Phase, State
+from promisecheck.model.state import AgentState, Goal, GoalRef, Mode, Phase, State
 from promisecheck.proofs.lasso import check_liveness, lasso_violation
 from promisecheck.scenarios.catalogue import entry
 from promisecheck.testing.strategies import reachable_states, scenarios
@@ -214,3 +215,78 @@ def test_the_mutual_rejection_lasso_replays(tmp_path, capsys):
     assert "LASSO" in capsys.readouterr().out
     assert main(["replay", str(trace)]) == 0
     assert "the lasso closes" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------ xenonite-start-machine-waits
+START_WAITS = "xenonite-start-machine-waits"
+WALL_E, R2D2 = 0, 2
+
+
+def _start_waits(locks: str | None = None, timeout: int | None = None) -> Scenario:
+    """The catalogue entry (per-mutex locks, no pending timeout, as Xenonite Apr-2022), or with
+    atomic locks (which cannot show the mutual rejection, so every livelock left is this one's:
+    a 3,681-state graph against 13k) and/or a pending timeout."""
+    scn = entry(START_WAITS).scenario()
+    opts = {k: v for k, v in (("locks", locks), ("pending_timeout", timeout)) if v is not None}
+    return scn.with_options(**opts) if opts else scn
+
+
+def _filled(s: State) -> bool:
+    return ("machine-in-state", ("MACHINE1", "FILLED")) in s.shared_facts
+
+
+def _assert_the_start_machine_story(scn: Scenario, v) -> None:
+    """WALL-E's START-MACHINE was formulated while MACHINE1 was FILLED and dispatched when it
+    no longer was; through the whole cycle it waits at start-machine holding MACHINE1, and
+    R2D2 is rejected on it (DELIVER-MACHINE1)."""
+    states, steps, loop = v.trace.states, v.trace.steps, v.trace.loop
+    start = next(i for i in scn.agent_slots[WALL_E]
+                 if scn.slots[i].name.startswith("START-MACHINE-MACHINE1"))
+    d = max(i for i, st in enumerate(steps[:loop + 1])
+            if st.name == "dispatch_goal" and st.agent == WALL_E)
+    f = max(i for i, st in enumerate(steps[:d]) if st.name in ("formulate_goals", "retry_next_child")
+            and st.agent == WALL_E)
+    assert states[d + 1].agents[WALL_E].goal.slot == start, steps[d]
+    assert _filled(states[f]) and not _filled(states[d]), (states[f].now, states[d].now)
+    for s in states[loop:]:
+        g = s.agents[WALL_E].goal
+        assert g.slot == start and g.mode == Mode.DISPATCHED and not g.running, s.now
+        assert s.lock_owner("MACHINE1") == WALL_E and not _filled(s), s.now
+    rejected = {scn.slots[states[i].agents[R2D2].goal.slot].family
+                for i in range(loop, len(steps))
+                if steps[i].name == "reject_goal" and steps[i].agent == R2D2}
+    assert rejected == {"DELIVER"}, rejected
+
+
+def test_a_start_machine_dispatched_on_a_machine_no_longer_filled_waits_forever():
+    """Atomic locks (the cheap variant of the entry): waits_end, goals_finish and no_livelock
+    are all violated by the same story; with a pending timeout of 30 s (the fix the simulation
+    suggests) the whole abstract graph is explored and all three hold."""
+    scn = _start_waits("atomic")
+    got = check_liveness(scn, LIVE)
+    assert {p: v.status for p, v in got.items()} == {p: "violated" for p in LIVE}, got
+    assert "(start-machine MACHINE1) of START-MACHINE-MACHINE1(MACHINE1-INPUT)@WALL-E waits " \
+           "forever" in got["waits_end"].reason, got["waits_end"].reason
+    for p in ("waits_end", "no_livelock"):
+        _assert_the_start_machine_story(scn, got[p])
+    fixed = check_liveness(_start_waits("atomic", 30), LIVE)
+    for p, v in fixed.items():
+        assert v.status == "no counterexample up to depth" and "explored" in v.reason, (p, v)
+
+
+@pytest.mark.slow   # two searches of the 13k-state graph: about 2 × 50 s of CPU
+def test_the_start_machine_entry_on_the_command_line(tmp_path, capsys):
+    """The entry as shipped (per-mutex locks): `check --property waits_end` finds the lasso,
+    `replay` accepts its ITF trace; with `--pending-timeout 30` waits_end holds on the whole
+    abstract graph."""
+    trace = tmp_path / "w.itf.json"
+    assert main(["check", START_WAITS, "--property", "waits_end", "--trace", str(trace)]) == 1
+    assert "LASSO: the last state returns to state" in capsys.readouterr().out
+    assert main(["replay", str(trace)]) == 0
+    assert "the lasso closes" in capsys.readouterr().out
+    v = check_liveness(_start_waits(), ("waits_end",))["waits_end"]
+    _assert_the_start_machine_story(_start_waits(), v)
+    assert main(["check", START_WAITS, "--property", "waits_end", "--property", "goals_finish",
+                 "--pending-timeout", "30"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("no counterexample up to depth") == 2, out
