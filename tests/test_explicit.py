@@ -42,7 +42,7 @@ VERDICT_RUNS = (("scenario1", 8), ("scenario3", 8), ("bug-take-delayed-resource"
 bug-take-delayed-resource is its violation's depth, so a violation on the last level counts."""
 SLOW_VERDICT_RUNS = tuple((e.name, e.depth) for e in CATALOGUE
                           if (e.name, e.depth) not in VERDICT_RUNS)
-PLANTED = tuple(e.name for e in CATALOGUE if e.planted)
+PLANTED = tuple(e.name for e in CATALOGUE if e.planted in PROPERTIES)   # safety bugs
 
 
 LATENCY_RUNS = (("scenario3", 1, 10), ("mutual-rejection", 1, 8), ("promise-late", 2, 12))

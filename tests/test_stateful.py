@@ -523,7 +523,7 @@ def test_machine_finds_planted_bug(name: str) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [e.name for e in CATALOGUE if e.planted])
+@pytest.mark.parametrize("name", [e.name for e in CATALOGUE if e.planted in PROPERTIES])
 def test_machine_finds_every_planted_bug(name: str) -> None:
     _machine_fails_on(name, 2000)
 
