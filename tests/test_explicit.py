@@ -68,10 +68,15 @@ def test_counts_per_depth_agree_with_bmc(name: str) -> None:
     _assert_counts_agree(name, COUNT_DEPTH)
 
 
+DEEP_COUNT_DEPTH = {"xenonite-start-machine-waits": 6}
+"""Entries counted to a smaller depth than 10: the cut-down Xenonite has 3,018 states to depth
+10, which z3 enumerates in 650 s (337 to depth 6: 38 s)."""
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [e.name for e in CATALOGUE])
 def test_counts_per_depth_agree_with_bmc_deep(name: str) -> None:
-    _assert_counts_agree(name, 10)
+    _assert_counts_agree(name, DEEP_COUNT_DEPTH.get(name, 10))
 
 
 def _stuck0() -> Scenario:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
+from types import SimpleNamespace
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -15,6 +16,8 @@ from promisecheck.model.executive import successors
 from promisecheck.model.scenario import Scenario, compile_scenario
 from promisecheck.model.state import AgentState, Goal, GoalRef, Mode, Phase, State
 from promisecheck.proofs.lasso import check_liveness, lasso_violation
+from promisecheck.proofs.trace import read_itf, replay, step_from_itf
+from promisecheck.proofs.verdict import Counterexample
 from promisecheck.scenarios.catalogue import entry
 from promisecheck.testing.strategies import reachable_states, scenarios
 
@@ -274,7 +277,7 @@ def test_a_start_machine_dispatched_on_a_machine_no_longer_filled_waits_forever(
         assert v.status == "no counterexample up to depth" and "explored" in v.reason, (p, v)
 
 
-@pytest.mark.slow   # two searches of the 13k-state graph: about 2 × 50 s of CPU
+@pytest.mark.slow   # two searches of the 13k-state graph: about 2 × 40 s of CPU
 def test_the_start_machine_entry_on_the_command_line(tmp_path, capsys):
     """The entry as shipped (per-mutex locks): `check --property waits_end` finds the lasso,
     `replay` accepts its ITF trace; with `--pending-timeout 30` waits_end holds on the whole
@@ -284,8 +287,14 @@ def test_the_start_machine_entry_on_the_command_line(tmp_path, capsys):
     assert "LASSO: the last state returns to state" in capsys.readouterr().out
     assert main(["replay", str(trace)]) == 0
     assert "the lasso closes" in capsys.readouterr().out
-    v = check_liveness(_start_waits(), ("waits_end",))["waits_end"]
-    _assert_the_start_machine_story(_start_waits(), v)
+    scn, doc = _start_waits(), read_itf(trace)
+    steps = [step_from_itf(scn, rec["action_taken"], f"states[{i}]")
+             for i, rec in enumerate(doc["states"][1:], start=1)]
+    rep = replay(scn, steps)
+    assert rep.mismatch is None, rep.mismatch
+    lasso = Counterexample("waits_end", rep.steps, rep.states, doc["#meta"]["violation"],
+                           doc["loop"])
+    _assert_the_start_machine_story(scn, SimpleNamespace(trace=lasso))
     assert main(["check", START_WAITS, "--property", "waits_end", "--property", "goals_finish",
                  "--pending-timeout", "30"]) == 0
     out = capsys.readouterr().out
