@@ -3,6 +3,10 @@ promised literal, over simulated runs (issue 12 item 5).
 
     python benchmarks/promise_readings.py [--seeds 5] [--robots 3] [--containers 5]
                                           [--locks per-mutex|atomic] [--json]
+                                          [--configuration apr2022|dec2021]
+                                          [--param NAME=VALUE ...]
+
+--param sets a sweep parameter (docs/sweeps.md), e.g. 'offset[DELIVER-MACHINE1:1]=24'.
 
 kept      the literal is in effect in the promiser's view at its valid-at V (promises_kept:
           judged when time passes V while the promise exists, or when its goal completes
@@ -23,8 +27,10 @@ import json
 from collections import defaultdict
 
 from promisecheck.model.executive import goal_ref, promises, view
+from promisecheck.model.scenario import compile_scenario
 from promisecheck.model.simulate import Run, simulate
-from promisecheck.scenarios.xenonite import CONFIGURATIONS, xenonite
+from promisecheck.proofs.parameters import apply_params, check_names
+from promisecheck.scenarios.xenonite import CONFIGURATIONS, xenonite_spec
 
 
 def _in_effect(run: Run, s, p) -> bool:
@@ -73,12 +79,17 @@ def main() -> None:
     ap.add_argument("--containers", type=int, default=5)
     ap.add_argument("--locks", default="per-mutex", choices=["per-mutex", "atomic"])
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--configuration", choices=CONFIGURATIONS)
+    ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
     args = ap.parse_args()
+    params = {n: int(v) for n, _, v in (p.partition("=") for p in args.param)}
     table = {}
-    for cfg in CONFIGURATIONS:
-        base = xenonite(cfg, args.robots, args.containers)
-        opts = dataclasses.replace(base.spec.options, locks=args.locks)
-        scn = xenonite(cfg, args.robots, args.containers, options=opts)
+    for cfg in [args.configuration] if args.configuration else CONFIGURATIONS:
+        spec = xenonite_spec(cfg, args.robots, args.containers)
+        check_names(spec, True, list(params))
+        spec = apply_params(spec, params)
+        scn = compile_scenario(dataclasses.replace(
+            spec, options=dataclasses.replace(spec.options, locks=args.locks)))
         total: dict[tuple[str, str], list[int]] = defaultdict(lambda: [0, 0, 0, 0])
         for seed in range(args.seeds):
             for k, row in readings(simulate(scn, seed, time_bound=1500)).items():
@@ -89,8 +100,9 @@ def main() -> None:
         print(json.dumps(table, indent=1))
         return
     for cfg, rows in table.items():
+        given = "".join(f", {k}={v}" for k, v in params.items())
         print(f"{cfg} ({args.robots} robots x {args.containers} containers, {args.seeds} seeds, "
-              f"locks {args.locks}): visible / judged / kept / achieved")
+              f"locks {args.locks}{given}): visible / judged / kept / achieved")
         for name, r in rows.items():
             print(f"  {name:<58} {r['visible']:>4} {r['judged']:>4} {r['kept']:>4} {r['achieved']:>4}")
 

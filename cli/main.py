@@ -72,6 +72,11 @@ def _seconds(text: str) -> float:
     return value
 
 
+def _width(names) -> int:
+    """The name column of a verdict table: 28, or wider for a long (scoped) property name."""
+    return max([28] + [len(n) + 1 for n in names])
+
+
 def _refuse_unless(ok: bool, message: str) -> None:
     if not ok:
         raise InputError(message, source=CLI)
@@ -268,12 +273,14 @@ def planning_summary(record: list[dict], planner: str) -> dict:
 # ------------------------------------------------------------------------------------ check
 def cmd_check(args: argparse.Namespace) -> int:
     from promisecheck.proofs.bmc import UNKNOWN, VIOLATED
-    from promisecheck.properties.claims import PROPERTIES
+    from promisecheck.properties.claims import PROPERTIES, is_property, scope_error
     from promisecheck.properties.liveness import LIVENESS_PROPERTIES
     known = PROPERTIES + LIVENESS_PROPERTIES
-    props = tuple(args.property) if args.property else PROPERTIES
+    props = tuple(dict.fromkeys(args.property)) if args.property else PROPERTIES
     for p in props:
-        _refuse_unless(p in known, f"unknown property '{p}'; expected one of {', '.join(known)}")
+        _refuse_unless(p in known or is_property(p),
+                       f"unknown property '{p}'; expected one of {', '.join(known)}, or a promise "
+                       "claim scoped to a goal class: promises_kept[CLASS:i], promises_kept[CLASS]")
     _check_engine_options(args)
     _refuse_unless(args.liveness == "explicit" or any(p in LIVENESS_PROPERTIES for p in props),
                    "--liveness applies to the liveness properties only "
@@ -289,13 +296,15 @@ def cmd_check(args: argparse.Namespace) -> int:
         if spent >= args.budget:
             print(f"\n{scn.name}  (engine {args.engine})")
             for p in props:
-                print(f"  {p:<28} unknown, no depth checked: time budget of {args.budget:g} s "
+                print(f"  {p:<{_width(props)}} unknown, no depth checked: time budget of {args.budget:g} s "
                       "ran out while compiling the scenario")
             return EXIT_UNKNOWN
         args.budget -= spent
-    safety = tuple(p for p in props if p in PROPERTIES)
+    for p in props:
+        _refuse_unless(scope_error(p, scn) is None, str(scope_error(p, scn)))
+    safety = tuple(p for p in props if is_property(p))
     verdicts = _run_engine(args, scn, safety) if safety else {}
-    verdicts.update(_run_liveness(args, scn, tuple(p for p in props if p not in PROPERTIES)))
+    verdicts.update(_run_liveness(args, scn, tuple(p for p in props if not is_property(p))))
     certs = _write_certificates(args, scn, verdicts)
     if certs:
         from promisecheck.proofs.certificate import describe_invariant
@@ -307,7 +316,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         print(f"\n{scn.name}  (engine {args.engine}, semantics {scn.options.semantics}, pending "
               f"timeout {_timeout_text(scn)}{late})")
         for p in props:
-            print(f"  {p:<28} {verdicts[p].describe()}")
+            print(f"  {p:<{_width(props)}} {verdicts[p].describe()}")
         for p, path in certs.items():
             print(f"certificate of {p} written to {path}; its invariant, shortest conjuncts first:")
             for line in describe_invariant(ScenarioSystem(scn), verdicts[p].certificate.invariant, 8):
@@ -751,14 +760,17 @@ def cmd_certify(args: argparse.Namespace) -> int:
         raise InputError("not a promisecheck certificate (expected format "
                          "'promisecheck-certificate')", source=src)
     name, k, text = doc.get("property"), doc.get("k", 1), doc.get("invariant_smt2")
-    from promisecheck.properties.claims import PROPERTIES
-    if name not in PROPERTIES or not isinstance(k, int) or k < 1 or not isinstance(text, str):
+    from promisecheck.properties.claims import is_property, scope_error
+    if not isinstance(name, str) or not is_property(name) or not isinstance(k, int) or k < 1 \
+            or not isinstance(text, str):
         raise InputError("expected 'property' (a property name), 'k' (>= 1) and "
                          "'invariant_smt2' (text)", source=src)
     sa = doc.get("scenario_args")
     if not isinstance(sa, dict):
         raise InputError("#scenario_args must be an object", source=src)
     system = ScenarioSystem(_replay_scenario(sa, src))
+    if scope_error(name, system.scn):
+        raise InputError(f"#property: {scope_error(name, system.scn)}", source=src)
     cert = Certificate(name, read_invariant(system, text, src), str(doc.get("engine")), k)
     check_certificate(system, cert, args.timeout)
     for line in doc.get("readable") or []:

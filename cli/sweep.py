@@ -60,12 +60,24 @@ def _xenonite_args(args: argparse.Namespace) -> tuple[tuple[str, object], ...]:
 
 
 def _properties(names: Sequence[str]) -> tuple[str, ...]:
-    from promisecheck.properties.claims import PROPERTIES
+    from promisecheck.properties.claims import PROPERTIES, is_property
     for p in names:
-        if p not in PROPERTIES:
+        if not is_property(p):
             raise InputError(f"--property: unknown property '{p}'; expected one of: "
-                             f"{', '.join(PROPERTIES)}", source=CLI)
+                             f"{', '.join(PROPERTIES)}, or a promise claim scoped to a goal "
+                             "class: promises_kept[CLASS:i], promises_kept[CLASS]", source=CLI)
     return tuple(dict.fromkeys(names))
+
+
+def _check_scopes(job: Job) -> None:
+    """A scoped promise claim must name a class and promise of the scenario (its first point)."""
+    from promisecheck.proofs.jobs import build
+    from promisecheck.properties.claims import scope_error, scope_of
+    if any(scope_of(p) for p in job.properties):
+        scn = build(job)
+        for p in job.properties:
+            if scope_error(p, scn):
+                raise InputError(f"--property: {scope_error(p, scn)}", source=CLI)
 
 
 def _default_depth(args: argparse.Namespace) -> int:
@@ -91,6 +103,8 @@ def make_jobs(args: argparse.Namespace, grid: list[tuple[str, list[int]]]) -> li
         point = tuple(zip(names, values))
         apply_params(base_spec(args.scenario, dict(xa), dict(point)), dict(point))
         jobs.append(Job(args.scenario, xa, point, props, depth, args.engine, args.budget))
+    if jobs:
+        _check_scopes(jobs[0])
     return jobs
 
 

@@ -83,6 +83,7 @@ class ZActivePromise:
     atom: Atom
     dni: z3.BoolRef
     order: tuple[int, int]
+    members: tuple[tuple[int, int], ...] = ()   # the (slot, template) pairs it stands for
 
 
 @dataclass(frozen=True)
@@ -229,7 +230,7 @@ class Encoding:
                                                 self.time(0))
             dni = _or(z3.And(c, z3.BoolVal(t.dni)) for c, t in tmpl)
             out.append(ZActivePromise(("cur", b, atom, neg, j), z3.And(base, here, self.stands(v, b, valid)),
-                                      neg, valid, atom, dni, (min(members)[0], j)))
+                                      neg, valid, atom, dni, (min(members)[0], j), tuple(members)))
         v.cache[key] = out
         return out
 
@@ -239,7 +240,7 @@ class Encoding:
         for (s, k), (p, valid, _) in v.orphan[b].items():
             t = self.scn.slots[s].promises[k]
             out.append(ZActivePromise(("orph", b, s, k), z3.And(p, self.stands(v, b, valid)), t.negated,
-                                      valid, t.atom, z3.BoolVal(t.dni), (s, k)))
+                                      valid, t.atom, z3.BoolVal(t.dni), (s, k), ((s, k),)))
         return out
 
     def all_promises(self, v: StateVars, b: int) -> list[ZActivePromise]:

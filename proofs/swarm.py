@@ -54,7 +54,7 @@ from promisecheck.proofs.verdict import (
     Progress,
     Verdict,
 )
-from promisecheck.properties.claims import CLAIMS, PROPERTIES
+from promisecheck.properties.claims import PROPERTIES, claims_of
 
 DEFAULT_K = 4
 """BMC steps from each start state (`check --engine swarm --depth`)."""
@@ -211,7 +211,7 @@ class StartSearch:
         """(property, kind, position, bad term) of every claim that can fire at depth d."""
         out = []
         for name in names:
-            for claim in CLAIMS[name]:
+            for claim in claims_of(name):
                 if claim.kind == "state":
                     out.append((name, "state", d, claim.at(self.enc, d)))
                 elif d > 0:

@@ -31,7 +31,7 @@ from promisecheck.model.executive import initial_state, successors
 from promisecheck.model.scenario import Scenario
 from promisecheck.proofs.replay import expect_states, replay_steps
 from promisecheck.proofs.verdict import Counterexample
-from promisecheck.properties.claims import CLAIMS, violation_at
+from promisecheck.properties.claims import claims_of, violation_at
 
 KINDS = ("state", "step")
 """A claim is on a state ("state": bad-state term at state i) or on a transition ("step":
@@ -121,7 +121,7 @@ class ScenarioSystem:
         return self.enc.transition(i)
 
     def bad(self, name: str, kind: str, i: int) -> z3.BoolRef | None:
-        terms = [c.at(self.enc, i) for c in CLAIMS[name] if c.kind == kind]
+        terms = [c.at(self.enc, i) for c in claims_of(name) if c.kind == kind]
         return z3_any(terms) if terms else None
 
     def state_is(self, i: int, s: Any) -> z3.BoolRef:

@@ -16,7 +16,14 @@ from promisecheck.model.executive import promises
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import Mode, Outcome, Phase, State, Step
 from promisecheck.proofs.replay import Compare, Replay, replay_steps
-from promisecheck.properties.claims import CLAIMS, check_run, claim_kinds, violation_at
+from promisecheck.properties.claims import (
+    CLAIMS,
+    check_run,
+    claim_kinds,
+    is_property,
+    scope_error,
+    violation_at,
+)
 
 
 def _atom(atom: tuple) -> str:
@@ -335,8 +342,10 @@ def rederive_violation(scn: Scenario, recorded: str | None, states: list[State],
     found = {n: _violation_at_end(scn, n, states, steps) for n in CLAIMS}
     other = next((f"{n}: {m}" for n, m in found.items() if m), None)
     also = f" (the replayed trace ends in {other})" if other else ""
-    if name not in CLAIMS:
+    if not is_property(name) or scope_error(name, scn):
         return other, f"the recorded violation names no property: {_short(recorded)}{also}"
+    if name not in found:   # a scoped promise claim (properties/claims.py:claims_of)
+        found[name] = _violation_at_end(scn, name, states, steps)
     if found[name] is None:
         return other, (f"the trace records a violation of {name}, but the replayed states show "
                        f"none at its end{also}")

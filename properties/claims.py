@@ -6,6 +6,7 @@ A state claim is violated in a state; a step claim is violated by one transition
 from __future__ import annotations
 
 import itertools
+import re
 from dataclasses import dataclass
 from typing import Callable
 
@@ -286,19 +287,50 @@ def lifecycle_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
     return _or(bad)
 
 
+# ============================================================================ promise scopes
+Scope = tuple[str, int | None] | None
+"""Which promises a promise claim judges: (goal class or family, template index or None for
+all of them); None judges every promise."""
+
+
+def _in_scope(scn: Scenario, scope: Scope, slot: int, template: int) -> bool:
+    if scope is None:
+        return True
+    key, index = scope
+    sl = scn.slots[slot]
+    return key in (sl.cls, sl.family) and (index is None or template == index)
+
+
+def _z_in_scope(enc: Encoding, v, b: int, members: tuple[tuple[int, int], ...],
+                scope: Scope) -> z3.BoolRef | None:
+    """When b's current promise record (standing for `members`, (slot, template) pairs) is one
+    the scope judges: None if never, else a term over b's goal slot."""
+    if scope is None:
+        return z3.BoolVal(True)
+    inside = [s for s, k in members if _in_scope(enc.scn, scope, s, k)]
+    if not inside:
+        return None
+    if len(inside) == len(members):
+        return z3.BoolVal(True)
+    return _or(enc.at_slot(v, b, s) for s in inside)
+
+
 # ============================================================================ promises_kept
-def kept_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | None:
+def kept_concrete(scn: Scenario, s: State, st: Step, s2: State, scope: Scope = None) -> str | None:
     """promises_kept: every promise holds by its valid-at V.  When time passes V
     (advance_time from now ≤ V to now′ > V) while the promise exists, its literal is in effect
     in its promiser's view; and a goal that completes at or before V, withdrawing the promise
     (all but cx's do-not-invalidate ones, which live on and are checked at V), leaves it in
     effect.  A goal completing after V is not late if the literal held at V.  The goal of a
     stalled agent never completes, so its promises are not checked here (timeout_soundness and
-    deadlock_freedom judge what its silence costs)."""
+    deadlock_freedom judge what its silence costs).  `promises_kept[C:i]` judges only promise i
+    of goal class (or family) C, `promises_kept[C]` every promise of C (see `claims_of`)."""
     if not scn.options.use_promises:
         return None
     if st.name == "advance_time":
         for p in promises(scn, s):
+            if not _in_scope(scn, scope, p.goal.slot, p.template):
+                continue
             ag = s.agents[p.goal.agent]
             if ag.phase == Phase.STALLED and p not in ag.orphans:
                 continue
@@ -308,6 +340,8 @@ def kept_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | None:
     if st.name == "complete_goal":
         a, g = st.agent, s.agents[st.agent].goal
         for p in goal_promises(scn, s, a, g):
+            if not _in_scope(scn, scope, g.slot, p.template):
+                continue
             survives = p.dni and scn.options.semantics == "cx"
             if not survives and not _in_effect(scn, s, a, p.atom, p.negated):
                 return (f"{scn.slots[g.slot].name}@{scn.agents[a]} completed at t={s.now}, withdrawing its "
@@ -327,7 +361,7 @@ def _promiser(scn: Scenario, s: State, p) -> str:
     return f"{scn.slots[p.goal.slot].name}@{scn.agents[p.goal.agent]}"
 
 
-def kept_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
+def kept_symbolic(enc: Encoding, i: int, scope: Scope = None) -> z3.BoolRef:
     if not enc.scn.options.use_promises:
         return z3.BoolVal(False)
     v, w, sel = enc.sv(i), enc.sv(i + 1), enc.sel(i)
@@ -337,19 +371,24 @@ def kept_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
         live = v.phase[b] != int(Phase.STALLED)
         done = enc.picked(sel, "complete_goal", b)
         for p in enc.current_promises(v, b):
+            here = _z_in_scope(enc, v, b, p.members, scope)
+            if here is None:
+                continue
             broken = z3.Not(enc.literal(v, b, p.atom, p.negated))
-            bad.append(z3.And(advance, live, p.present, z3.ULE(v.now, p.valid), z3.ULT(p.valid, w.now),
+            bad.append(z3.And(advance, live, here, p.present, z3.ULE(v.now, p.valid), z3.ULT(p.valid, w.now),
                               broken))
             withdrawn = z3.Not(p.dni) if enc.survives_goal(True) else z3.BoolVal(True)
-            bad.append(z3.And(done, p.present, withdrawn, broken))
+            bad.append(z3.And(done, here, p.present, withdrawn, broken))
         for p in enc.orphan_promises(v, b):
+            if not _in_scope(enc.scn, scope, *p.members[0]):
+                continue
             broken = z3.Not(enc.literal(v, b, p.atom, p.negated))
             bad.append(z3.And(advance, p.present, z3.ULE(v.now, p.valid), z3.ULT(p.valid, w.now), broken))
     return _or(bad)
 
 
 # ============================================================================ promises_achieved
-def achieved_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | None:
+def achieved_concrete(scn: Scenario, s: State, st: Step, s2: State, scope: Scope = None) -> str | None:
     """promises_achieved: every promise is achieved — its literal was in effect in its
     promiser's view at some time after the promise was made (the anchor: formulation under
     cx, dispatch under paper) and no later than its valid-at V.  Judged where promises_kept
@@ -358,7 +397,8 @@ def achieved_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | Non
     holds the history.  Not judged: the promises of a stalled agent (as promises_kept) and
     do-not-invalidate orphans, whose history ends with their goal.  Neither reading implies
     the other: a promise whose literal holds at V only because it held when it was made (V =
-    made) is kept, not achieved; one achieved early and undone before V is achieved, not kept."""
+    made) is kept, not achieved; one achieved early and undone before V is achieved, not kept.
+    Scoped like promises_kept: `promises_achieved[C:i]`, `promises_achieved[C]`."""
     if not scn.options.use_promises or st.name not in ("advance_time", "complete_goal"):
         return None
     for a, ag in enumerate(s.agents):
@@ -366,7 +406,7 @@ def achieved_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | Non
         if g is None or ag.phase == Phase.STALLED or (st.name == "complete_goal" and st.agent != a):
             continue
         for p in goal_promises(scn, s, a, g):
-            if p.template in g2.achieved:
+            if p.template in g2.achieved or not _in_scope(scn, scope, g.slot, p.template):
                 continue
             if st.name == "advance_time" and s.now <= p.valid_at < s2.now:
                 return (f"{_promiser(scn, s, p)}: promise {_literal(p.atom, p.negated)}@{p.valid_at} "
@@ -377,7 +417,7 @@ def achieved_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | Non
     return None
 
 
-def achieved_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
+def achieved_symbolic(enc: Encoding, i: int, scope: Scope = None) -> z3.BoolRef:
     if not enc.scn.options.use_promises:
         return z3.BoolVal(False)
     v, w, sel = enc.sv(i), enc.sv(i + 1), enc.sel(i)
@@ -387,6 +427,8 @@ def achieved_symbolic(enc: Encoding, i: int) -> z3.BoolRef:
         live = v.phase[b] != int(Phase.STALLED)
         done = enc.picked(sel, "complete_goal", b)
         for (sl, k), ach in w.ach[b].items():
+            if not _in_scope(enc.scn, scope, sl, k):
+                continue
             t = enc.scn.slots[sl].promises[k]
             valid = enc.anchor(v, b) + enc.time(t.offset)
             exists = z3.And(enc.promising(v, b), v.gslot[b] == sl, enc.stands(v, b, valid))
@@ -419,6 +461,69 @@ CLAIMS: dict[str, list[Claim]] = {
 }
 PROPERTIES: tuple[str, ...] = tuple(CLAIMS)
 
+SCOPED_BASES: tuple[str, ...] = ("promises_kept", "promises_achieved")
+_SCOPED = re.compile(r"^(" + "|".join(SCOPED_BASES) + r")\[([^\]\[:\s]+)(?::([0-9]+))?\]$")
+_SCOPED_CLAIMS: dict[str, list[Claim]] = {}
+
+
+def scope_of(name: str) -> tuple[str, str, int | None] | None:
+    """(base property, class or family, template index or None) of a scoped name such as
+    `promises_kept[DELIVER:1]` or `promises_achieved[START-MACHINE]`; None for any other name."""
+    m = _SCOPED.match(name)
+    if m is None:
+        return None
+    return m.group(1), m.group(2), None if m.group(3) is None else int(m.group(3))
+
+
+def is_property(name: str) -> bool:
+    """A safety property's name: one of PROPERTIES or a scoped promise claim (by its form; which
+    classes exist is the scenario's: `scope_error`)."""
+    return name in CLAIMS or scope_of(name) is not None
+
+
+def claims_of(name: str) -> list[Claim]:
+    """The claims of a safety property; a scoped name gets its base's claims restricted to the
+    promises of its class (or family) and template."""
+    if name in CLAIMS:
+        return CLAIMS[name]
+    if name not in _SCOPED_CLAIMS:
+        sc = scope_of(name)
+        if sc is None:
+            raise KeyError(name)
+        base, key, index = sc
+        conc, sym = ((kept_concrete, kept_symbolic) if base == "promises_kept"
+                     else (achieved_concrete, achieved_symbolic))
+        which = f"promise {index}" if index is not None else "every promise"
+        doc = f"{name}: {base} for {which} of goal class or family {key} only."
+        scope = (key, index)
+        _SCOPED_CLAIMS[name] = [Claim(name, "step", doc,
+                                      lambda scn, s, st, s2: conc(scn, s, st, s2, scope),
+                                      lambda enc, i: sym(enc, i, scope))]
+    return _SCOPED_CLAIMS[name]
+
+
+def scope_error(name: str, scn: Scenario) -> str | None:
+    """Why a scoped name does not fit the scenario (no goal of that class or family, or no such
+    promise), listing what exists; None when it fits or is not scoped."""
+    sc = scope_of(name)
+    if sc is None:
+        return None
+    base, key, index = sc
+    slots = [sl for sl in scn.slots if key in (sl.cls, sl.family)]
+    counts: dict[str, int] = {}
+    for sl in scn.slots:
+        if sl.promises:
+            counts.setdefault(sl.family, len(sl.promises))
+            counts.setdefault(sl.cls, len(sl.promises))
+    choices = ", ".join(f"{base}[{c}:{'0' if n == 1 else f'0..{n - 1}'}]" for c, n in counts.items()) \
+        or "none (no goal promises)"
+    if not slots:
+        return f"'{name}': no goal of class or family '{key}' in {scn.name}; expected one of {choices}"
+    if index is not None and all(index >= len(sl.promises) for sl in slots):
+        return (f"'{name}': {key} has {max(len(sl.promises) for sl in slots)} promise(s), numbered from "
+                f"0; expected one of {choices}")
+    return None
+
 
 def check_run(scn: Scenario, states: list[State], steps: list[Step],
               names: tuple[str, ...] = PROPERTIES) -> dict[str, tuple[int, str] | None]:
@@ -433,7 +538,8 @@ def check_run(scn: Scenario, states: list[State], steps: list[Step],
     return out
 
 
-__all__ = ["CLAIMS", "PROPERTIES", "Claim", "check_run", "wait_for_graph", "legal_pairs", "LEGAL"]
+__all__ = ["CLAIMS", "PROPERTIES", "SCOPED_BASES", "Claim", "claims_of", "is_property", "scope_of",
+           "scope_error", "check_run", "wait_for_graph", "legal_pairs", "LEGAL"]
 
 
 def violation_at(scn: Scenario, name: str, kind: str, states: list[State], steps: list[Step],
@@ -441,7 +547,7 @@ def violation_at(scn: Scenario, name: str, kind: str, states: list[State], steps
     """The first concrete message of property `name`'s `kind` claims at position i of a path:
     on state i ("state"), or on step i from state i to state i + 1 ("step"); None when none
     fires or the path has no such position.  Every engine, replay and finding asks this."""
-    for claim in CLAIMS[name]:
+    for claim in claims_of(name):
         if claim.kind != kind:
             continue
         if kind == "state" and 0 <= i < len(states):
@@ -457,7 +563,7 @@ def violation_at(scn: Scenario, name: str, kind: str, states: list[State], steps
 
 def claim_kinds(name: str) -> tuple[str, ...]:
     """The kinds of property `name`'s claims ("state", "step"), in the order CLAIMS lists them."""
-    return tuple(dict.fromkeys(c.kind for c in CLAIMS[name]))
+    return tuple(dict.fromkeys(c.kind for c in claims_of(name)))
 
 
 __all__ += ["violation_at", "claim_kinds"]

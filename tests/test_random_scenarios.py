@@ -29,7 +29,7 @@ from promisecheck.model.steps import STEP_NAMES
 from promisecheck.proofs.bmc import bmc
 from promisecheck.proofs.trace import replay
 from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, VIOLATED
-from promisecheck.properties.claims import CLAIMS, PROPERTIES, check_run
+from promisecheck.properties.claims import CLAIMS, PROPERTIES, check_run, claims_of
 from promisecheck.testing.agree import z3_successors
 from promisecheck.testing.strategies import Reached, describe_spec, reachable_states, scenarios
 
@@ -153,10 +153,11 @@ def test_simulated_runs_are_paths_of_the_encoding_full_size(scn: Scenario, seed:
 
 
 # ============================================================================ BMC
-def first_violations(scn: Scenario, depth: int) -> dict[str, int | None]:
+def first_violations(scn: Scenario, depth: int,
+                     names: tuple[str, ...] = PROPERTIES) -> dict[str, int | None]:
     """Per property, the fewest transitions after which the executive violates it (searching
     every successor breadth-first, up to `depth`), or None: the oracle BMC must match."""
-    first: dict[str, int | None] = {p: None for p in PROPERTIES}
+    first: dict[str, int | None] = {p: None for p in names}
     s0 = initial_state(scn)
     seen, level = {s0}, [s0]
     _state_hits(scn, s0, 0, first)
@@ -180,15 +181,15 @@ def _record(first: dict[str, int | None], name: str, k: int) -> None:
 
 
 def _state_hits(scn: Scenario, s: State, k: int, first: dict[str, int | None]) -> None:
-    for name in PROPERTIES:
-        if any(c.kind == "state" and c.concrete(scn, s) for c in CLAIMS[name]):
+    for name in first:
+        if any(c.kind == "state" and c.concrete(scn, s) for c in claims_of(name)):
             _record(first, name, k)
 
 
 def _step_hits(scn: Scenario, s: State, st: Step, s2: State, k: int,
                first: dict[str, int | None]) -> None:
-    for name in PROPERTIES:
-        if any(c.kind == "step" and c.concrete(scn, s, st, s2) for c in CLAIMS[name]):
+    for name in first:
+        if any(c.kind == "step" and c.concrete(scn, s, st, s2) for c in claims_of(name)):
             _record(first, name, k)
 
 
@@ -280,3 +281,57 @@ def test_a_satisfied_precondition_names_no_promiser() -> None:
         s = apply_step(scn, s, Step("grant_lock", 0, (("resource", r),)))
     s = apply_step(scn, s, Step("dispatch_goal", 0))
     _agree_at(Encoding(scn), s, "R2 formulating G2 while G1's promise is valid now")
+
+
+# ============================================================================ scoped promise claims
+def scoped_names(scn: Scenario) -> tuple[str, ...]:
+    """promises_kept[C:i] and promises_achieved[C:i] for every class C and promise i of the
+    scenario's goals, and promises_kept[C] for every class."""
+    classes = {(sl.cls, len(sl.promises)) for sl in scn.slots if sl.promises}
+    names = [f"{base}[{c}:{i}]" for base in ("promises_kept", "promises_achieved")
+             for c, n in sorted(classes) for i in range(n)]
+    return tuple(names + [f"promises_kept[{c}]" for c, _ in sorted(classes)])
+
+
+@examples(15)
+@given(scn=mixed(**SMALL), depth=st.sampled_from(range(3, 7)))
+def test_scoped_promise_claims_bmc_agrees_with_the_executive(scn: Scenario, depth: int) -> None:
+    """The symbolic form of each scoped claim fires where its concrete form does: BMC's first
+    violation depth equals the breadth-first oracle's, and every counterexample replays."""
+    names = scoped_names(scn)
+    if not names:
+        return
+    verdicts = bmc(scn, names, depth)
+    got = {p: v.depth if v.status == VIOLATED else None if v.status == HOLDS_TO_DEPTH
+           else v.describe() for p, v in verdicts.items()}
+    want = first_violations(scn, depth, names)
+    COUNTS["scoped bmc scenarios"] += 1
+    COUNTS["scoped bmc violations"] += sum(d is not None for d in want.values())
+    assert got == want, (got, want)
+    for p, v in verdicts.items():
+        if v.status == VIOLATED:
+            _counterexample_replays(scn, p, v.trace.steps, v.trace.states)
+
+
+@examples(25)
+@given(reached=reachable_states(mixed(**SMALL), max_steps=20))
+def test_scoped_promise_claims_partition_the_whole_claim(reached: Reached) -> None:
+    """On every step of a walk: promises_kept (promises_achieved) is violated exactly when one
+    of its scoped claims is, and each promises_kept[C] exactly when one of its C:i is."""
+    scn, _, path = reached
+    names = scoped_names(scn)
+    s = initial_state(scn)
+    for st, s2 in path:
+        for base in ("promises_kept", "promises_achieved"):
+            [whole] = CLAIMS[base]
+            parts = [claims_of(n)[0] for n in names if n.startswith(base + "[") and ":" in n]
+            hit = [bool(c.concrete(scn, s, st, s2)) for c in parts]
+            COUNTS["scoped steps"] += 1
+            COUNTS["scoped hits"] += any(hit)
+            assert bool(whole.concrete(scn, s, st, s2)) == any(hit), (base, st, hit)
+        for n in names:
+            if n.startswith("promises_kept[") and ":" not in n:
+                parts = [claims_of(m)[0] for m in names if m.startswith(n[:-1] + ":")]
+                assert bool(claims_of(n)[0].concrete(scn, s, st, s2)) == any(
+                    bool(c.concrete(scn, s, st, s2)) for c in parts), (n, st)
+        s = s2
