@@ -14,6 +14,10 @@ serve every start: start state j is `lit_j ⇒ state_equals(sv(0), s_j)`, transi
 successors (a deadlock) is still reachable at depth d < k, and clauses learned from one start
 help the next.
 
+Each mission is also judged as it stands: it is a run of the executive, so a property its own
+states or steps violate is a counterexample cut at the violation (a promise broken in every
+mission need not wait for a start state k steps before it).
+
 A violation is the mission's prefix up to the start state plus the model's suffix, replayed
 end to end on the executive from the scenario's initial state (`ScenarioSystem.confirm`):
 only then is it reported, at depth = the whole trace's length.  Without one the verdict is
@@ -54,7 +58,7 @@ from promisecheck.proofs.verdict import (
     Progress,
     Verdict,
 )
-from promisecheck.properties.claims import PROPERTIES, claims_of
+from promisecheck.properties.claims import PROPERTIES, check_run, claim_kinds, claims_of, violation_at
 
 DEFAULT_K = 4
 """BMC steps from each start state (`check --engine swarm --depth`)."""
@@ -307,20 +311,24 @@ def swarm(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, k: int = DEFA
           max_missions: int | None = None, starts_per_mission: int = DEFAULT_STARTS,
           mission_steps: int = DEFAULT_MISSION_STEPS,
           accept: Callable[[Counterexample], bool] | None = None,
-          start_limit: float | None = None) -> dict[str, Verdict]:
+          start_limit: float | None = None, check_missions: bool = True) -> dict[str, Verdict]:
     """Search for violations of `properties` by BMC for `k` steps from start states on
     simulated missions, until each is violated, the budget runs out, or `max_missions`
     missions are done.  `progress` gets a Progress while the encoding is built and a
     SwarmProgress per mission and per start state.  `accept` (benchmarks: hunting one
     particular violation) passes over the confirmed counterexamples it returns False for.
     `start_limit`: seconds one start state may take before the swarm moves on (default
-    DEFAULT_START_LIMIT, or a tenth of the budget if that is less): many small jobs."""
+    DEFAULT_START_LIMIT, or a tenth of the budget if that is less): many small jobs.
+    `check_missions`: also judge each simulated mission itself (it is a run of the executive,
+    so a violation on it is a counterexample as it stands, cut at the violation and replayed
+    like BMC's); off, only BMC from the start states finds violations (tests of that path)."""
     t0 = time.monotonic()
     deadline = None if budget is None else t0 + budget
     cov = Coverage(k)
     verdicts: dict[str, Verdict] = {}
     open_ = list(properties)
-    state = _SwarmRun(scn, k, cov, verdicts, open_, t0, deadline, progress, accept)
+    state = _SwarmRun(scn, k, cov, verdicts, open_, t0, deadline, progress, accept,
+                      check_missions=check_missions)
     state.start_limit = start_limit if start_limit is not None else \
         DEFAULT_START_LIMIT if budget is None else min(DEFAULT_START_LIMIT, budget / 10)
     try:
@@ -355,6 +363,7 @@ class _SwarmRun:
     init_checked: int = -1
     saturated: bool = False
     rejected: list[str] = field(default_factory=list)
+    check_missions: bool = True
 
     def tell(self, event: str) -> None:
         if self.progress is not None:
@@ -378,6 +387,8 @@ class _SwarmRun:
             self.cov.missions += 1
             self.cov.distinct = len(seen)
             self.tell(f"mission {mission.describe()}: {len(sim.steps)} steps, {sim.status}")
+            if self.check_missions:
+                self.judge_mission(sim, mission)
             rng = random.Random(mission.seed)
             positions = spread(len(sim.steps), per_mission, rng)
             for pos in reversed(positions):      # the deepest first: the mission's end
@@ -388,14 +399,30 @@ class _SwarmRun:
                 used.add(sim.states[pos])
                 self.one_start(Start(sim.states[:pos + 1], sim.steps[:pos], mission), pos)
 
-    def one_start(self, start: Start, pos: int) -> None:
-        found, rejected, checked = self.search.search(start, self.open_, self.deadline,
-                                                      self.start_limit)
-        if pos == 0:
-            self.init_checked = max(self.init_checked, checked)
-        self.cov.starts += 1
-        self.cov.deepest_start = max(self.cov.deepest_start, pos)
-        self.rejected += rejected
+    def judge_mission(self, sim: Run, mission: Mission) -> None:
+        """The open properties' concrete checks on the mission itself; each violation, cut at
+        its position, is confirmed by the same replay as BMC's counterexamples."""
+        hits = check_run(self.scn, sim.states, sim.steps, tuple(self.open_))
+        found: dict[str, Counterexample] = {}
+        for name, hit in hits.items():
+            if hit is None:
+                continue
+            i = hit[0]
+            kind = next(kd for kd in claim_kinds(name)
+                        if violation_at(self.scn, name, kd, sim.states, sim.steps, i))
+            end = i + 1 if kind == "step" else i
+            cex = self.search.system.confirm(name, kind, sim.steps[:end], sim.states[:end + 1])
+            if isinstance(cex, str):
+                self.rejected.append(f"{name}: {cex}")
+            else:
+                found[name] = cex
+        self.record(found)
+        if found:
+            self.tell(f"mission {mission.describe()} itself: " + "; ".join(
+                f"{n} violated at step {len(c.steps)}" for n, c in found.items()))
+
+    def record(self, found: dict[str, Counterexample]) -> dict[str, Counterexample]:
+        """Verdicts for the confirmed counterexamples `accept` takes; those it took."""
         if self.accept is not None:
             kept = {n: c for n, c in found.items() if self.accept(c)}
             self.passed_over += len(found) - len(kept)
@@ -404,6 +431,17 @@ class _SwarmRun:
             self.verdicts[name] = Verdict(name, VIOLATED, len(cex.steps), cex.message, cex,
                                           seconds=time.monotonic() - self.t0)
             self.open_.remove(name)
+        return found
+
+    def one_start(self, start: Start, pos: int) -> None:
+        found, rejected, checked = self.search.search(start, self.open_, self.deadline,
+                                                      self.start_limit)
+        if pos == 0:
+            self.init_checked = max(self.init_checked, checked)
+        self.cov.starts += 1
+        self.cov.deepest_start = max(self.cov.deepest_start, pos)
+        self.rejected += rejected
+        found = self.record(found)
         what = "; ".join(f"{n} violated at depth {len(c.steps)} (prefix {pos} + BMC "
                          f"{len(c.steps) - pos})" for n, c in found.items()) or (
             "no violation" if checked >= 0 else f"gave up after {self.start_limit:g} s")

@@ -19,7 +19,7 @@ def test_violation_deeper_than_k_is_found_through_the_prefix_and_replays_end_to_
     scn = entry("promise-late").scenario()
     from_init = bmc(scn, ("promises_kept",), depth=K)["promises_kept"]
     assert from_init.status == HOLDS_TO_DEPTH, from_init.describe()   # BMC alone cannot reach it
-    v = swarm(scn, ("promises_kept",), k=K, max_missions=4)["promises_kept"]
+    v = swarm(scn, ("promises_kept",), k=K, max_missions=4, check_missions=False)["promises_kept"]
     assert v.status == VIOLATED, v.describe()
     assert v.depth == len(v.trace.steps) > K, (v.depth, len(v.trace.steps))
     run = replay_steps(scn, v.trace.steps, expect_states(v.trace.states, "the swarm's trace"))
@@ -31,11 +31,26 @@ def test_violation_deeper_than_k_is_found_through_the_prefix_and_replays_end_to_
     assert v.reason in kinds, (v.reason, kinds)
 
 
+def test_a_mission_that_itself_violates_is_a_counterexample():
+    """With k = 0 BMC judges only each start state, so a step claim (a broken promise) can be
+    found only on the missions themselves: cut at the violation and replayed from the start."""
+    scn = entry("promise-late").scenario()
+    off = swarm(scn, ("promises_kept",), k=0, max_missions=4, check_missions=False)["promises_kept"]
+    assert off.status == UNKNOWN, off.describe()
+    v = swarm(scn, ("promises_kept",), k=0, max_missions=4)["promises_kept"]
+    assert v.status == VIOLATED, v.describe()
+    run = replay_steps(scn, v.trace.steps, expect_states(v.trace.states, "the swarm's trace"))
+    assert run.mismatch is None and run.states == v.trace.states, run.mismatch
+    assert violation_at(scn, "promises_kept", "step", run.states, run.steps, len(run.steps) - 1)
+    assert not any(violation_at(scn, "promises_kept", "step", run.states, run.steps, i)
+                   for i in range(len(run.steps) - 1)), "the trace is not cut at the first violation"
+
+
 def test_a_deadlock_inside_the_bmc_suffix_is_found():
     """A state without successors is reachable before the last of the k transitions (each
     transition is assumed only up to the depth asked)."""
     scn = entry("bug-no-timeout-promiser-fails").scenario()
-    v = swarm(scn, ("deadlock_freedom",), k=3, max_missions=12)["deadlock_freedom"]
+    v = swarm(scn, ("deadlock_freedom",), k=3, max_missions=12, check_missions=False)["deadlock_freedom"]
     assert v.status == VIOLATED, v.describe()
     run = replay_steps(scn, v.trace.steps, expect_states(v.trace.states, "the swarm's trace"))
     assert run.mismatch is None and violation_at(
@@ -96,7 +111,8 @@ def test_missions_vary_seed_scheduler_and_failures():
 
 def test_start_states_that_run_out_of_time_are_reported_not_passed():
     scn = entry("promise-late").scenario()
-    v = swarm(scn, ("promises_kept",), k=K, max_missions=1, start_limit=1e-6)["promises_kept"]
+    v = swarm(scn, ("promises_kept",), k=K, max_missions=1, start_limit=1e-6,
+              check_missions=False)["promises_kept"]
     assert v.status == UNKNOWN, v.describe()
     assert "gave up after" in v.reason and "not exhaustive" in v.reason, v.reason
     assert v.depth == -1, v.depth
