@@ -2,9 +2,10 @@
 simulation with the finding's own seed and scheduler, then the concrete claims along it:
 scenarios/findings.py) beside the swarm engine (proofs/swarm.py: no seed given, BMC from
 start states on its own missions) on the same scenario, hunting a violation whose message
-matches the finding's.  One run each, side by side.
+matches the finding's.  One run each, side by side; `--both` adds the swarm without judging
+its missions themselves (BMC from start states only, as before that was added).
 
-    python benchmarks/swarm_findings.py [--budget 300] [--k 4] [--only NAME]
+    python benchmarks/swarm_findings.py [--budget 300] [--k 4] [--only NAME] [--both]
 """
 from __future__ import annotations
 
@@ -21,8 +22,10 @@ def main() -> None:
     ap.add_argument("--budget", type=float, default=300.0)
     ap.add_argument("--k", type=int, default=4)
     ap.add_argument("--only", default=None)
+    ap.add_argument("--both", action="store_true")
     args = ap.parse_args()
-    print(f"{'finding':<40} {'findings way':>16} {'swarm':>16}   swarm detail")
+    extra = f" {'swarm, BMC only':>16}" if args.both else ""
+    print(f"{'finding':<40} {'findings way':>16} {'swarm':>16}{extra}   swarm detail")
     for f in FINDINGS:
         if args.only and f.name != args.only:
             continue
@@ -30,13 +33,19 @@ def main() -> None:
         t0 = time.monotonic()
         found = f.trace(scn)
         way = time.monotonic() - t0
-        t0 = time.monotonic()
-        v = swarm(scn, (f.property,), k=args.k, budget=args.budget,
-                  accept=lambda c: all(m in c.message for m in f.match))[f.property]
-        took = time.monotonic() - t0
-        ours = f"{took:7.1f} s d={v.depth:<4}" if v.status == VIOLATED else f"none in {took:.0f} s"
+        ours, v = _swarm(scn, f, args, True)
+        if args.both:
+            ours += " " + f"{_swarm(scn, f, args, False)[0]:>16}"
         theirs = f"{way:7.1f} s d={len(found.steps):<4}" if found else "gone"
         print(f"{f.name:<40} {theirs:>16} {ours:>16}   {v.reason[:110]}", flush=True)
+
+
+def _swarm(scn, f, args, check_missions: bool):
+    t0 = time.monotonic()
+    v = swarm(scn, (f.property,), k=args.k, budget=args.budget, check_missions=check_missions,
+              accept=lambda c: all(m in c.message for m in f.match))[f.property]
+    took = time.monotonic() - t0
+    return (f"{took:7.1f} s d={v.depth:<4}" if v.status == VIOLATED else f"none in {took:.0f} s"), v
 
 
 if __name__ == "__main__":
