@@ -44,6 +44,7 @@ from promisecheck.encodings.transition import Encoding
 from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State, Step
+from promisecheck.proofs.por import REDUCTIONS, require_independence, sleep_level
 from promisecheck.proofs.system import ExplicitSystem, ScenarioSystem, bad_or_false
 from promisecheck.proofs.verdict import (
     HOLDS_TO_DEPTH,
@@ -92,7 +93,9 @@ class Exploration:
     EXPLORED_TO_DEPTH, EXHAUSTED (then `reached` = the requested depth and `diameter` is the
     last level with new states), STATE_LIMIT or TIME_BUDGET (then `reached` is the last
     level visited completely and `reason` says why).  `scn` is the Scenario when the system
-    is a ScenarioSystem, else None."""
+    is a ScenarioSystem, else None.  `reduction` is "none" or "sleep" (proofs/por.py: the same
+    states, fewer edges); `transitions` counts the steps applied, `pruned` the steps a sleep
+    set skipped."""
     scn: Scenario | None
     init: State
     graph: nx.DiGraph
@@ -105,6 +108,9 @@ class Exploration:
     reason: str = ""
     seconds: float = 0.0
     system: ExplicitSystem | None = None
+    reduction: str = "none"
+    transitions: int = 0
+    pruned: int = 0
 
     def level(self, k: int) -> list[State]:
         """The states first reached at depth k, in the order BFS found them."""
@@ -122,17 +128,18 @@ class Exploration:
 
 # ============================================================================ exploration
 def explore(scn: Scenario, depth: int, *, max_states: int = DEFAULT_MAX_STATES,
-            budget: float | None = None, progress: Callable[[BfsProgress], None] | None = None
-            ) -> Exploration:
+            budget: float | None = None, progress: Callable[[BfsProgress], None] | None = None,
+            reduction: str = "none") -> Exploration:
     """`explore_system` on the scenario's executive."""
     return explore_system(ScenarioSystem(scn, horizon_for_depth(scn, depth)), depth,
                           max_states=max_states, budget=budget,
-                          progress=progress)
+                          progress=progress, reduction=reduction)
 
 
 def explore_system(system: ExplicitSystem, depth: int, *, max_states: int = DEFAULT_MAX_STATES,
                    budget: float | None = None,
-                   progress: Callable[[BfsProgress], None] | None = None) -> Exploration:
+                   progress: Callable[[BfsProgress], None] | None = None,
+                   reduction: str = "none") -> Exploration:
     """Breadth-first search from the initial state, level by level, up to `depth` steps.
 
     A level is added to the graph only when it was built completely: if it would take the
@@ -142,11 +149,16 @@ def explore_system(system: ExplicitSystem, depth: int, *, max_states: int = DEFA
     if max_states < 1:
         raise InputError(f"max_states must be at least 1 (the initial state), got {max_states}",
                          source="explore")
+    if reduction not in REDUCTIONS:
+        raise InputError(f"unknown reduction {reduction!r}; expected one of {', '.join(REDUCTIONS)}",
+                         source="explore")
+    if reduction == "sleep":
+        require_independence(system)
     init = system.initial()
     graph = nx.DiGraph()
     graph.add_node(init, depth=0)
     exp = Exploration(getattr(system, "scn", None), init, graph, depth, 0, EXPLORED_TO_DEPTH,
-                      [1], [1], system=system)
+                      [1], [1], system=system, reduction=reduction)
     try:
         return _levels(exp, max_states, budget, progress, start)
     except KeyboardInterrupt:
@@ -161,11 +173,16 @@ def _levels(exp: Exploration, max_states: int, budget: float | None,
     if progress:
         progress(BfsProgress(0, 1, time.monotonic() - start))
     front = [exp.init]
+    sleep: dict[State, frozenset] = {}
     for k in range(1, depth + 1):
-        built = _next_level(exp.system, graph, front, max_states, budget, start)
+        if exp.reduction == "sleep":
+            built = _sleep_level(exp, front, sleep, max_states, budget, start)
+        else:
+            built = _next_level(exp.system, graph, front, max_states, budget, start)
         if isinstance(built, _Stop):
             return _stopped(exp, built.status, f"{built.reason} while building depth {k}", start)
         new, edges = built
+        exp.transitions += sum(len(st) for st in edges.values())
         _add_level(graph, new, edges, k)
         exp.reached, front = k, new
         exp.frontier.append(len(new))
@@ -202,6 +219,23 @@ def _next_level(system: ExplicitSystem, graph: nx.DiGraph, front: list[State], m
                 if graph.number_of_nodes() + len(new) > max_states:
                     return _Stop(STATE_LIMIT, f"state limit of {max_states} states exceeded")
     return list(new), edges
+
+
+def _sleep_level(exp: Exploration, front: list[State], sleep: dict[State, frozenset],
+                 max_states: int, budget: float | None, start: float
+                 ) -> tuple[list[State], dict[tuple[State, State], list[Step]]] | _Stop:
+    """proofs/por.py's level with sleep sets; `sleep` becomes the new level's sleep sets."""
+    stats = {"transitions": 0, "pruned": 0}
+    built = sleep_level(exp.system, exp.graph, front, sleep, max_states, budget, start, stats)
+    exp.pruned += stats["pruned"]
+    if built == "time":
+        return _Stop(TIME_BUDGET, f"time budget of {budget:g} s ran out")
+    if built == "states":
+        return _Stop(STATE_LIMIT, f"state limit of {max_states} states exceeded")
+    new, edges, asleep = built
+    sleep.clear()
+    sleep.update(asleep)
+    return new, edges
 
 
 def _add_level(graph: nx.DiGraph, new: list[State],
@@ -243,23 +277,27 @@ class Violation:
 def check_explicit(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, depth: int = 20, *,
                    max_states: int = DEFAULT_MAX_STATES, budget: float | None = None,
                    progress: Callable[[BfsProgress], None] | None = None,
-                   certify_max_states: int = CERTIFY_MAX_STATES) -> list[Verdict]:
+                   certify_max_states: int = CERTIFY_MAX_STATES,
+                   reduction: str = "none") -> list[Verdict]:
     """Check each property on every state and transition within `depth` steps (BMC's depth):
-    one Verdict per property, in the order given."""
+    one Verdict per property, in the order given.  `reduction="sleep"`: sleep sets
+    (proofs/por.py), the same verdicts at the same depths from fewer transitions."""
     return check_explicit_system(ScenarioSystem(scn, horizon_for_depth(scn, depth)), properties,
                                  depth, max_states=max_states,
                                  budget=budget, progress=progress,
-                                 certify_max_states=certify_max_states)
+                                 certify_max_states=certify_max_states, reduction=reduction)
 
 
 def check_explicit_system(system: ExplicitSystem, properties: tuple[str, ...], depth: int = 20,
                           *, max_states: int = DEFAULT_MAX_STATES, budget: float | None = None,
                           progress: Callable[[BfsProgress], None] | None = None,
-                          certify_max_states: int = CERTIFY_MAX_STATES) -> list[Verdict]:
+                          certify_max_states: int = CERTIFY_MAX_STATES,
+                          reduction: str = "none") -> list[Verdict]:
     """`check_explicit` on any explicit system; "proved" needs a system that is symbolic too
     (proofs/system.py), otherwise a search that exhausts the states ends as "no counterexample
     up to depth"."""
-    exp = explore_system(system, depth, max_states=max_states, budget=budget, progress=progress)
+    exp = explore_system(system, depth, max_states=max_states, budget=budget, progress=progress,
+                         reduction=reduction)
     try:
         return verdicts_of(exp, properties, certify_max_states)
     except KeyboardInterrupt:

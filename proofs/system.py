@@ -27,7 +27,8 @@ from promisecheck.encodings.layout import (
 )
 from promisecheck.encodings.transition import Encoding
 from promisecheck.model.errors import PromisecheckError
-from promisecheck.model.executive import initial_state, successors
+from promisecheck.model.executive import apply_step, enabled_steps, initial_state, successors
+from promisecheck.model.independence import independent, independent_info, step_info
 from promisecheck.model.scenario import Scenario
 from promisecheck.proofs.replay import expect_states, replay_steps
 from promisecheck.proofs.verdict import Counterexample
@@ -146,6 +147,28 @@ class ScenarioSystem:
 
     def successors(self, s: Any) -> list[tuple[Any, Any]]:
         return successors(self.scn, s)
+
+    # ---------------------------------------------------------------- reduction (proofs/por.py)
+    def enabled(self, s: Any) -> list[Any]:
+        return enabled_steps(self.scn, s)
+
+    def apply(self, s: Any, step: Any) -> Any:
+        return apply_step(self.scn, s, step)
+
+    def independent(self, s: Any, x: Any, y: Any) -> bool:
+        """x and y, both enabled in s, commute from s (model/independence.py)."""
+        return independent(self.scn, s, x, y)
+
+    def independence(self, s: Any) -> Callable[[Any, Any], bool]:
+        """`independent` in s, each step's footprint computed once."""
+        infos: dict[Any, tuple] = {}
+
+        def info(st: Any) -> tuple:
+            got = infos.get(st)
+            if got is None:
+                got = infos[st] = step_info(self.scn, s, st)
+            return got
+        return lambda x, y: independent_info(info(x), info(y))
 
     def violation(self, name: str, kind: str, states: Sequence[Any], steps: Sequence[Any],
                   i: int) -> str | None:
