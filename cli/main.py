@@ -275,6 +275,9 @@ def cmd_check(args: argparse.Namespace) -> int:
     for p in props:
         _refuse_unless(p in known, f"unknown property '{p}'; expected one of {', '.join(known)}")
     _check_engine_options(args)
+    _refuse_unless(args.reduction == "none" or not any(p in LIVENESS_PROPERTIES for p in props),
+                   "--reduction sleep is sound for the seven safety properties only; the "
+                   f"liveness properties ({', '.join(LIVENESS_PROPERTIES)}) are searched in full")
     _refuse_unless(args.liveness == "explicit" or any(p in LIVENESS_PROPERTIES for p in props),
                    "--liveness applies to the liveness properties only "
                    f"({', '.join(LIVENESS_PROPERTIES)})")
@@ -304,6 +307,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         _print_json(args, scn, props, verdicts, certs)
     else:
         late = f", latency {scn.options.latency} s" if scn.options.latency else ""
+        late += f", reduction {args.reduction}" if args.reduction != "none" else ""
         print(f"\n{scn.name}  (engine {args.engine}, semantics {scn.options.semantics}, pending "
               f"timeout {_timeout_text(scn)}{late})")
         for p in props:
@@ -392,6 +396,8 @@ def _check_engine_options(args: argparse.Namespace) -> None:
     if args.engine != "bfs":
         _refuse_unless(args.max_states is None,
                        f"--max-states applies to --engine bfs only ({args.engine} stores no states)")
+        _refuse_unless(args.reduction == "none",
+                       f"--reduction applies to --engine bfs only, not {args.engine}")
     if args.engine not in ("kind", "pdr", "auto"):
         _refuse_unless(args.certificates is None,
                        "--certificates applies to --engine kind, pdr or auto (the provers)")
@@ -426,7 +432,7 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
                   flush=True)
         limit = DEFAULT_MAX_STATES if args.max_states is None else args.max_states
         found = check_explicit(scn, props, args.depth, budget=args.budget, progress=states,
-                               max_states=limit)
+                               max_states=limit, reduction=args.reduction)
         return {v.property: v for v in found}
     if args.engine == "swarm":
         return _run_swarm(args, scn, props)
@@ -723,6 +729,10 @@ def _check_parser(sub) -> None:
     p.add_argument("--max-states", type=_integer(1), default=None,
                    help=f"bfs only: give up (unknown) beyond this many states "
                         f"(default {DEFAULT_MAX_STATES})")
+    p.add_argument("--reduction", choices=("none", "sleep"), default="none",
+                   help="bfs only: sleep: partial-order reduction by sleep sets (proofs/por.py): "
+                        "the same states and verdicts at the same depths from fewer transitions; "
+                        "safety properties only")
     p.add_argument("--missions", type=_integer(1), default=None,
                    help="swarm only: stop after this many simulated missions (default: until "
                         "the budget runs out)")
