@@ -69,6 +69,7 @@ def sleep_level(system: Any, graph: nx.DiGraph, front: list, sleep: dict, max_st
         if budget is not None and time.monotonic() - start > budget:
             return "time"
         steps = system.enabled(u)
+        enabled = set(steps)
         indep = system.independence(u)
         asleep = sleep.get(u, frozenset())
         done: list = []                   # steps explored in u along an edge of G*
@@ -81,7 +82,7 @@ def sleep_level(system: Any, graph: nx.DiGraph, front: list, sleep: dict, max_st
             edges.setdefault((u, v), []).append(t)
             if v in graph:                # an older state: not an edge of a shortest path
                 continue
-            z = frozenset(b for b in (*asleep, *done) if b in steps and indep(b, t))
+            z = frozenset(b for b in (*asleep, *done) if b in enabled and indep(b, t))
             if v in new:
                 new[v] = new[v] & z
             else:

@@ -1,0 +1,139 @@
+"""Sleep-set reduction vs the full explicit search, side by side in one run (docs/results.md).
+
+    python benchmarks/por.py [--repeat 3] [--budget 30] [--only catalogue|xenonite|rate]
+
+1. catalogue: every entry at its own depth, all seven safety properties: states,
+   transitions applied, median seconds of `--repeat` runs (full and reduced interleaved) of
+   the search alone and with the verdicts (claims, replay, the z3 certificate when the
+   states are exhausted), and the verdicts, which must be equal (status and depth) or the
+   run stops.
+2. xenonite: 1 × 1, 2 × 1 and 2 × 2 to a fixed depth, the same measures, and the length of
+   every counterexample (the shortest: its BFS depth; "steps per mission" to the violation).
+3. rate: depth reached per minute: Xenonite 2 × 2 and 3 × 1 explored under a time budget of
+   `--budget` seconds each, the median of the levels completed, scaled to a minute.
+Ratios are reduced / full (below 1: the reduction is cheaper).
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+
+from promisecheck.proofs.explicit import explore, verdicts_of
+from promisecheck.proofs.verdict import VIOLATED
+from promisecheck.properties.claims import PROPERTIES
+from promisecheck.scenarios.catalogue import CATALOGUE
+from promisecheck.scenarios.xenonite import xenonite
+
+XENONITE = ((1, 1, 40), (2, 1, 25), (2, 2, 16))
+RATE = ((2, 2), (3, 1))
+
+
+def _run(scn, depth: int, reduction: str):
+    """(seconds of the search, seconds with the verdicts, exploration, verdicts)."""
+    t0 = time.perf_counter()
+    exp = explore(scn, depth, reduction=reduction)
+    t1 = time.perf_counter()
+    verdicts = verdicts_of(exp, PROPERTIES)
+    return t1 - t0, time.perf_counter() - t0, exp, verdicts
+
+
+def _side_by_side(name: str, scn, depth: int, repeat: int) -> dict:
+    secs: dict[str, list[float]] = {"none": [], "sleep": []}
+    search: dict[str, list[float]] = {"none": [], "sleep": []}
+    got: dict[str, tuple] = {}
+    for _ in range(repeat):
+        for red in ("none", "sleep"):
+            s0, s, exp, verdicts = _run(scn, depth, red)
+            search[red].append(s0)
+            secs[red].append(s)
+            got[red] = (exp, verdicts)
+    (fe, fv), (re, rv) = got["none"], got["sleep"]
+    same = [(a.status, a.depth) == (b.status, b.depth) for a, b in zip(fv, rv)]
+    if not all(same) or fe.counts != re.counts:
+        sys.exit(f"{name}: the reduced search disagrees with the full one")
+    cex = {v.property: len(v.trace.steps) for v in fv if v.status == VIOLATED}
+    cex_r = {v.property: len(v.trace.steps) for v in rv if v.status == VIOLATED}
+    row = {"name": name, "depth": depth, "states": fe.counts[-1],
+           "trans_full": fe.transitions, "trans_sleep": re.transitions,
+           "s_full": statistics.median(secs["none"]), "s_sleep": statistics.median(secs["sleep"]),
+           "search_full": statistics.median(search["none"]),
+           "search_sleep": statistics.median(search["sleep"]),
+           "cex_full": cex, "cex_sleep": cex_r}
+    print(f"| {name} | {depth} | {row['states']} | {row['trans_full']} | {row['trans_sleep']} | "
+          f"{row['trans_sleep'] / max(1, row['trans_full']):.2f} | {row['search_full']:.3f} | "
+          f"{row['search_sleep']:.3f} | {row['search_sleep'] / max(1e-9, row['search_full']):.2f} | "
+          f"{row['s_full']:.3f} | "
+          f"{row['s_sleep']:.3f} | {row['s_sleep'] / max(1e-9, row['s_full']):.2f} | "
+          f"{_cex_text(cex)} | {_cex_text(cex_r)} |", flush=True)
+    return row
+
+
+def _cex_text(cex: dict[str, int]) -> str:
+    return ", ".join(f"{p} {n}" for p, n in cex.items()) or "–"
+
+
+HEADER = ("| scenario | depth | states (both) | transitions full | transitions sleep | ratio | "
+          "search s full | search s sleep | ratio | with verdicts s full | s sleep | ratio | "
+          "counterexample steps full | counterexample steps sleep |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+
+
+def catalogue(repeat: int) -> list[dict]:
+    print(HEADER)
+    return [_side_by_side(e.name, e.scenario(), e.depth, repeat) for e in CATALOGUE]
+
+
+def xenonite_sizes(repeat: int) -> list[dict]:
+    print(HEADER)
+    return [_side_by_side(f"xenonite {r} × {c}", xenonite(robots=r, containers=c), d, repeat)
+            for r, c, d in XENONITE]
+
+
+def rate(repeat: int, budget: float) -> list[dict]:
+    print("| scenario | budget s | depth full | depth sleep | depth/min full | depth/min sleep | "
+          "ratio | states full | states sleep |\n|---|---|---|---|---|---|---|---|---|")
+    rows = []
+    for r, c in RATE:
+        scn = xenonite(robots=r, containers=c)
+        reached: dict[str, list[int]] = {"none": [], "sleep": []}
+        states: dict[str, list[int]] = {"none": [], "sleep": []}
+        for _ in range(repeat):
+            for red in ("none", "sleep"):
+                exp = explore(scn, 400, budget=budget, max_states=10_000_000, reduction=red)
+                reached[red].append(exp.reached)
+                states[red].append(exp.counts[-1])
+        f, s = statistics.median(reached["none"]), statistics.median(reached["sleep"])
+        row = {"name": f"xenonite {r} × {c}", "full": f, "sleep": s}
+        print(f"| xenonite {r} × {c} | {budget:g} | {f:g} | {s:g} | {f * 60 / budget:.1f} | "
+              f"{s * 60 / budget:.1f} | {s / max(1, f):.2f} | {statistics.median(states['none']):g} | "
+              f"{statistics.median(states['sleep']):g} |", flush=True)
+        rows.append(row)
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--budget", type=float, default=30.0)
+    ap.add_argument("--only", choices=("catalogue", "xenonite", "rate"), default=None)
+    args = ap.parse_args()
+    started = time.perf_counter()
+    if args.only in (None, "catalogue"):
+        rows = catalogue(args.repeat)
+        print(f"\ncatalogue totals: transitions ratio "
+              f"{sum(r['trans_sleep'] for r in rows) / sum(r['trans_full'] for r in rows):.2f}, "
+              f"search seconds ratio "
+              f"{sum(r['search_sleep'] for r in rows) / sum(r['search_full'] for r in rows):.2f}, "
+              f"with verdicts {sum(r['s_sleep'] for r in rows) / sum(r['s_full'] for r in rows):.2f}\n")
+    if args.only in (None, "xenonite"):
+        xenonite_sizes(args.repeat)
+        print()
+    if args.only in (None, "rate"):
+        rate(args.repeat, args.budget)
+    print(f"\n{time.perf_counter() - started:.0f} s in all", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
