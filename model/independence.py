@@ -16,6 +16,10 @@ Two steps x, y enabled in a state s are *independent in s* when, from s, x does 
   *next* step, whoever takes it, record something, so it is dependent with every step
   (`disturbs_monitor`).
 
+A step's reads also cover what the step claims of properties/claims.py read when they judge
+it (complete_goal: the facts of its goal's promises, which promises_kept looks up), so a
+step claim judges a step alike before and after a step independent of it.
+
 Within one second every discrete step keeps `now`, and only global steps change it or `ended`,
 so neither is a component here.  tests/test_por.py checks the claim itself: for every pair of
 steps `independent` accepts, in reached states of the catalogue and of random scenarios, both

@@ -145,6 +145,13 @@ def test_independent_steps_commute_on_random_scenarios(reached: Reached) -> None
     assert first_diamond_violation(scn, states) is None
 
 
+@pytest.mark.slow
+@examples(200)
+@given(reachable_states(st.one_of(scenarios(), scenarios(handover=True)), max_steps=40))
+def test_independent_steps_commute_on_random_scenarios_full_size(reached: Reached) -> None:
+    assert first_diamond_violation(reached.scn, [s for _, s in reached.path]) is None
+
+
 def test_global_and_same_agent_steps_are_dependent() -> None:
     scn = entry("scenario4").scenario()
     for s in explore(scn, 10).graph.nodes:
@@ -160,6 +167,12 @@ def test_global_and_same_agent_steps_are_dependent() -> None:
 def test_reduced_search_agrees_on_the_catalogue(e) -> None:
     """At the entry's own depth (capped at 16: the default profile)."""
     assert search_disagreement(e.scenario(), min(e.depth, 16)) is None
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("e", CATALOGUE, ids=lambda e: e.name)
+def test_reduced_search_agrees_on_the_catalogue_at_full_depth(e) -> None:
+    assert search_disagreement(e.scenario(), e.depth) is None
 
 
 def test_reduced_search_prunes_and_agrees_on_xenonite() -> None:
