@@ -1,6 +1,6 @@
 """Sleep-set reduction vs the full explicit search, side by side in one run (docs/results.md).
 
-    python benchmarks/por.py [--repeat 3] [--budget 30] [--only catalogue|xenonite|rate]
+    python benchmarks/por.py [--repeat 3] [--budget 30] [--only catalogue|xenonite|rate|why]
 
 1. catalogue: every entry at its own depth, all seven safety properties: states,
    transitions applied, median seconds of `--repeat` runs (full and reduced interleaved) of
@@ -11,6 +11,8 @@
    every counterexample (the shortest: its BFS depth; "steps per mission" to the violation).
 3. rate: depth reached per minute: Xenonite 2 × 2 and 3 × 1 explored under a time budget of
    `--budget` seconds each, the median of the levels completed, scaled to a minute.
+4. why: per reached state of Xenonite 2 × 1 and 2 × 2, seconds listing the enabled steps vs
+   applying them, and how many pairs of steps of two agents `independent` accepts.
 Ratios are reduced / full (below 1: the reduction is cheaper).
 """
 from __future__ import annotations
@@ -113,11 +115,51 @@ def rate(repeat: int, budget: float) -> list[dict]:
     return rows
 
 
+def why(sizes=((2, 1, 25), (2, 2, 16))) -> None:
+    """Where the time goes and how much commutes: per reached state, listing the enabled steps
+    vs applying them (seconds over all states, one pass), and the pairs of enabled steps of
+    two agents that `independent` accepts."""
+    from collections import Counter
+
+    from promisecheck.model.executive import apply_step, enabled_steps
+    from promisecheck.model.independence import independent
+    print("| scenario | states | with steps of ≥ 2 agents | pairs of 2 agents | independent | "
+          "s listing enabled steps | s applying them | most frequent dependent pairs |\n"
+          "|---|---|---|---|---|---|---|---|")
+    for r, c, d in sizes:
+        scn = xenonite(robots=r, containers=c)
+        states = list(explore(scn, d).graph.nodes)
+        t_list = t_apply = 0.0
+        multi = pairs = indep = 0
+        dep: Counter = Counter()
+        for s in states:
+            t0 = time.perf_counter()
+            steps = enabled_steps(scn, s)
+            t1 = time.perf_counter()
+            for st in steps:
+                apply_step(scn, s, st)
+            t_list, t_apply = t_list + t1 - t0, t_apply + time.perf_counter() - t1
+            agents = {st.agent for st in steps if st.agent is not None}
+            multi += len(agents) > 1
+            for i, x in enumerate(steps):
+                for y in steps[i + 1:]:
+                    if None in (x.agent, y.agent) or x.agent == y.agent:
+                        continue
+                    pairs += 1
+                    if independent(scn, s, x, y):
+                        indep += 1
+                    else:
+                        dep["/".join(sorted((x.name, y.name)))] += 1
+        top = ", ".join(f"{k} {v}" for k, v in dep.most_common(4))
+        print(f"| xenonite {r} × {c} (depth {d}) | {len(states)} | {multi} | {pairs} | {indep} | "
+              f"{t_list:.2f} | {t_apply:.2f} | {top} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--budget", type=float, default=30.0)
-    ap.add_argument("--only", choices=("catalogue", "xenonite", "rate"), default=None)
+    ap.add_argument("--only", choices=("catalogue", "xenonite", "rate", "why"), default=None)
     args = ap.parse_args()
     started = time.perf_counter()
     if args.only in (None, "catalogue"):
@@ -132,6 +174,9 @@ def main() -> None:
         print()
     if args.only in (None, "rate"):
         rate(args.repeat, args.budget)
+        print()
+    if args.only in (None, "why"):
+        why()
     print(f"\n{time.perf_counter() - started:.0f} s in all", file=sys.stderr)
 
 

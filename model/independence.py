@@ -27,7 +27,7 @@ orders are enabled and end in the same state.
 """
 from __future__ import annotations
 
-from promisecheck.model.executive import _waiting_action, next_action
+from promisecheck.model.executive import _waiting_action, next_action, view
 from promisecheck.model.formula import atoms
 from promisecheck.model.scenario import Scenario, promise_token
 from promisecheck.model.state import State, Step
@@ -60,7 +60,7 @@ def footprint(scn: Scenario, s: State, st: Step) -> tuple[frozenset, frozenset] 
         writes |= {pv, priv}
     elif name in ("request_locks", "reject_goal"):
         reads |= {("lock", r) for r in g.required}
-        writes |= {pv, priv}
+        writes |= {pv, priv} if name == "reject_goal" or late else {priv}
         if name == "request_locks" and scn.options.locks == "atomic":
             writes |= {("lock", r) for r in g.required}
     elif name in ("grant_lock", "reject_lock"):
@@ -128,11 +128,23 @@ def disturbs_monitor(scn: Scenario, s: State, st: Step) -> bool:
         act = next_action(scn, g)
         return bool((act.adds | act.deletes) & _promise_atoms(scn))
     if st.name == "dispatch_goal":
-        return bool(scn.slots[g.slot].promises)
+        return _dispatch_disturbs(scn, s, st.agent, g)
     if st.name in _FORMULATING and scn.options.bug_promises_at_formulation:
         slot = st.arg("goal") if st.name != "expand_goal" else g.slot
         return bool(scn.slots[slot].promises)
     return False
+
+
+def _dispatch_disturbs(scn: Scenario, s: State, a: int, g) -> bool:
+    """After dispatch_goal the goal's promises exist; the next step's monitor records a
+    template when its literal is in effect in the agent's view (which the dispatch does not
+    change), now ≤ valid-at and now > made = the anchor.  Under paper the anchor is the
+    dispatch itself (now), so never; under cx it is the formulation time."""
+    if scn.options.semantics != "cx" or s.now <= g.formulated_at:
+        return False
+    facts = view(scn, s, a)
+    return any(t.offset > 0 and s.now <= g.formulated_at + t.offset
+               and (t.atom in facts) != t.negated for t in scn.slots[g.slot].promises)
 
 
 def conflict(fx: tuple[frozenset, frozenset], fy: tuple[frozenset, frozenset]) -> bool:
