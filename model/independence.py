@@ -27,7 +27,7 @@ orders are enabled and end in the same state.
 """
 from __future__ import annotations
 
-from promisecheck.model.executive import _waiting_action, next_action, view
+from promisecheck.model.executive import next_action, view
 from promisecheck.model.formula import atoms
 from promisecheck.model.scenario import Scenario, promise_token
 from promisecheck.model.state import State, Step
@@ -86,7 +86,7 @@ def footprint(scn: Scenario, s: State, st: Step) -> tuple[frozenset, frozenset] 
         reads.add(("lock", r))
         writes |= {priv, ("lock", r), ("lock", promise_token(r))}
     elif name in ("start_action", "timeout_action"):
-        act = _waiting_action(scn, s, a)
+        act = next_action(scn, g)          # enabled: the goal is dispatched, not running
         reads |= {("fact", x) for x in atoms(act.condition)}
         writes |= {priv} if name == "start_action" else {pv, priv}
     elif name == "finish_action":
