@@ -12,7 +12,8 @@
 3. rate: depth reached per minute: Xenonite 2 × 2 and 3 × 1 explored under a time budget of
    `--budget` seconds each, the median of the levels completed, scaled to a minute.
 4. why: per reached state of Xenonite 2 × 1 and 2 × 2, seconds listing the enabled steps vs
-   applying them, and how many pairs of steps of two agents `independent` accepts.
+   applying them, how many pairs of steps of two agents `independent` accepts, and how many
+   agent steps change what a state claim reads (the visibility an ample set must respect).
 Ratios are reduced / full (below 1: the reduction is cheaper).
 """
 from __future__ import annotations
@@ -155,6 +156,44 @@ def why(sizes=((2, 1, 25), (2, 2, 16))) -> None:
               f"{t_list:.2f} | {t_apply:.2f} | {top} |", flush=True)
 
 
+def _claim_view(s) -> tuple:
+    """What the state claims but deadlock_freedom read (properties/claims.py): goals' identity,
+    mode, from-goals, required and acquired sets (promise_graph_acyclic,
+    resources_held_exclusively), running flag, plan position and waiting time, phases,
+    orphans, locks and the shared facts (timeout_soundness)."""
+    goals = tuple(None if ag.goal is None else
+                  (ag.goal.slot, ag.goal.formulated_at, ag.goal.mode, ag.goal.from_goals,
+                   ag.goal.required, ag.goal.acquired, ag.goal.running, ag.goal.pos,
+                   ag.goal.waiting_since) for ag in s.agents)
+    return goals, tuple(ag.phase for ag in s.agents), tuple(ag.orphans for ag in s.agents), \
+        s.locks, s.shared_facts, tuple(ag.local_facts for ag in s.agents)
+
+
+def visibility(sizes=((2, 1, 25), (2, 2, 16))) -> None:
+    """How much an ample set could keep (C2 alone, before C1 and the cycle proviso): agent
+    steps within a second that change what a state claim reads, and the states with steps of
+    two agents in which some agent's enabled steps all leave it unchanged."""
+    from promisecheck.model.executive import apply_step, enabled_steps
+    print("| scenario | agent steps | visible to a state claim | states with steps of ≥ 2 agents | "
+          "of them with an agent whose steps are all invisible |\n|---|---|---|---|---|")
+    for r, c, d in sizes:
+        scn = xenonite(robots=r, containers=c)
+        steps_n = visible = multi = candidate = 0
+        for s in explore(scn, d).graph.nodes:
+            by_agent: dict[int, list[bool]] = {}
+            for st in enabled_steps(scn, s):
+                if st.agent is None:
+                    continue
+                seen = _claim_view(apply_step(scn, s, st)) != _claim_view(s)
+                by_agent.setdefault(st.agent, []).append(seen)
+                steps_n, visible = steps_n + 1, visible + seen
+            if len(by_agent) > 1:
+                multi += 1
+                candidate += any(not any(v) for v in by_agent.values())
+        print(f"| xenonite {r} × {c} (depth {d}) | {steps_n} | {visible} | {multi} | {candidate} |",
+              flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
@@ -177,6 +216,8 @@ def main() -> None:
         print()
     if args.only in (None, "why"):
         why()
+        print()
+        visibility()
     print(f"\n{time.perf_counter() - started:.0f} s in all", file=sys.stderr)
 
 
