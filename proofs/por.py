@@ -12,10 +12,12 @@ Why every state is still visited at its BFS depth.  Only edges into a state firs
 at the next level (edges of shortest paths: the DAG G* of the full graph) give sleep sets; a
 state's sleep set is the intersection over all its explored in-edges of G*, all of which are
 explored (level k − 1 is done) before the state is expanded.  G* is closed under the diamonds
-(swapping two independent steps of a shortest path gives a shortest path), and in an acyclic
-graph whose in-edges are all known before a node is expanded, sleep sets with intersection
-explore a representative of every Mazurkiewicz trace (Godefroid 1996, ch. 5), hence of every
-shortest path: a path of the same length to the same state.  So the reduced search reaches
+(swapping two independent steps of a shortest path gives a shortest path), and on an acyclic
+graph sleep sets intersected over a state's in-edges visit every state (Godefroid 1996, ch. 5,
+where a state revisited with a smaller sleep set is expanded again; within G* no state is
+revisited after its expansion): every shortest path has an explored one of the same length to
+the same state.  Steps explored into older states enter no sleep set, which only keeps sleep
+sets smaller.  So the reduced search reaches
 exactly the states of the full one, each at its depth; a transition it skips either leads to
 an older state (no G* edge) or is covered.  tests/test_por.py compares the per-depth state
 sets of the two searches.
