@@ -41,6 +41,21 @@ def _select(cases: list[tuple[z3.BoolRef, z3.ExprRef]], default: z3.ExprRef) -> 
     return out
 
 
+def _select_exclusive(cases: list[tuple[z3.BoolRef, z3.ExprRef]], default: z3.ExprRef) -> z3.ExprRef:
+    """_select for pairwise exclusive conditions (one slot each): the cases that give the same
+    value (z3's hash-consed terms, compared by id) share one If, and those that give the
+    default none; with exclusive conditions the term means the same as _select's chain."""
+    groups: dict[int, tuple[z3.ExprRef, list[z3.BoolRef]]] = {}
+    skip = default.get_id()
+    for cond, val in cases:
+        if val.get_id() != skip:
+            groups.setdefault(val.get_id(), (val, []))[1].append(cond)
+    out = default
+    for val, conds in reversed(list(groups.values())):
+        out = z3.If(_or(conds), val, out)
+    return out
+
+
 def z3_holds(g: GNode, value: Callable[[Atom], z3.BoolRef]) -> z3.BoolRef:
     """Truth of a ground formula over z3 atom values (closed world)."""
     if isinstance(g, GAtom):
@@ -675,15 +690,22 @@ class Encoding:
         return z3.Not(delayed[r]) if r in base else z3.BoolVal(False)
 
     def _commit_for(self, v: StateVars, a: int, slot_sel: z3.BitVecRef, fat: z3.BitVecRef) -> Writes:
-        """commit_values with the slot chosen by the selector (an ite over the agent's slots)."""
-        per = {s: self.commit_values(v, a, s, fat) for s in self.scn.agent_slots[a]}
-        out = Writes(v)
-        if not per:
-            return out
-        slots = list(per)
-        for name in per[slots[-1]].names():
-            cases = [(slot_sel == s, per[s].values[name]) for s in slots[:-1]]
-            out.values[name] = _select(cases, per[slots[-1]].values[name])
+        """commit_values with the slot chosen by the selector (an ite over the agent's slots).
+        Built once per agent and selector (formulate_goals and retry_next_child differ only in
+        the formulation time `fat`, written last)."""
+        key = ("commit_for", a, slot_sel.get_id())
+        if key not in v.cache:
+            per = {s: self.commit_values(v, a, s, fat) for s in self.scn.agent_slots[a]}
+            chosen = Writes(v)
+            if per:
+                slots = list(per)
+                for name in sorted(per[slots[-1]].names()):
+                    cases = [(slot_sel == s, per[s].values[name]) for s in slots[:-1]]
+                    chosen.values[name] = _select_exclusive(cases, per[slots[-1]].values[name])
+            v.cache[key] = chosen
+        out = Writes(v).update(v.cache[key])
+        if self.scn.agent_slots[a]:
+            out[v.gfat[a]] = fat
         return out
 
     def effect_expand_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:
@@ -696,9 +718,9 @@ class Encoding:
         u = Writes(v)
         if per:
             slots = list(per)
-            for name in per[slots[-1]].names():
+            for name in sorted(per[slots[-1]].names()):
                 cases = [(v.gslot[a] == s, per[s].values[name]) for s in slots[:-1]]
-                u.values[name] = _select(cases, per[slots[-1]].values[name])
+                u.values[name] = _select_exclusive(cases, per[slots[-1]].values[name])
         u[v.asked[a]] = self.w.none_time
         return u
 
