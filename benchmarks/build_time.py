@@ -1,0 +1,98 @@
+"""Encoding build time and BMC depth in a time budget, this tree against an older revision,
+side by side in one run (interleaved, medians of --repeats).
+
+    python benchmarks/build_time.py --base REV [--sizes 2x2,3x5] [--repeats 3] [--bmc-budget 60]
+
+For each size: the seconds to build transition 0 of Xenonite (Apr-2022) — `Encoding(scn)`
+and `enc.transition(0)`, the part every BMC run pays before its first query — and, with
+--bmc-budget S, the depth `check xenonite --engine bmc --depth 20 --budget S` reaches (the deepest depth
+whose "no counterexample up to depth" it reports).  The old revision is exported with `git
+archive` into a temporary folder and imported from there (each measurement is its own
+process, and says which file it imported).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+FOLDERS = ("model", "encodings", "properties", "proofs", "scenarios", "planning", "cli", "testing")
+
+CHILD = r"""
+import json, sys, time
+sys.path.insert(0, sys.argv[1]) if sys.argv[1] else None
+import promisecheck.encodings.transition as tr
+from promisecheck.scenarios.xenonite import xenonite
+r, c, budget = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
+out = {"file": tr.__file__}
+scn = xenonite(robots=r, containers=c)
+t = time.perf_counter()
+enc = tr.Encoding(scn)
+enc.transition(0)
+out["build_s"] = time.perf_counter() - t
+if budget > 0:
+    from promisecheck.proofs.bmc import bmc
+    v = bmc(scn, depth=20, budget=budget)
+    out["depth"] = min(x.depth for x in v.values())
+print(json.dumps(out))
+"""
+
+
+def export(rev: str, into: Path) -> Path:
+    """The tree of `rev` as an importable `promisecheck` package under into/pkg."""
+    src = into / "src"
+    src.mkdir()
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev], check=True, capture_output=True)
+    subprocess.run(["tar", "-x", "-C", str(src)], input=archive.stdout, check=True)
+    pkg = into / "pkg" / "promisecheck"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    for f in FOLDERS:
+        if (src / f).is_dir():
+            (pkg / f).symlink_to(src / f)
+    return into / "pkg"
+
+
+def measure(path: str, r: int, c: int, budget: float) -> dict:
+    done = subprocess.run([sys.executable, "-c", CHILD, path, str(r), str(c), str(budget)],
+                          check=True, capture_output=True, text=True)
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    want = path or str(ROOT)
+    if not out["file"].startswith(want):
+        raise SystemExit(f"imported {out['file']}, expected a file under {want}")
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--base", required=True, help="the older revision (git)")
+    ap.add_argument("--sizes", default="2x2,3x5")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--bmc-budget", type=float, default=0.0)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        old = str(export(args.base, Path(tmp)))
+        for size in args.sizes.split(","):
+            r, c = map(int, size.split("x"))
+            runs: dict[str, list[dict]] = {"base": [], "this": []}
+            for _ in range(args.repeats):
+                runs["base"].append(measure(old, r, c, args.bmc_budget))
+                runs["this"].append(measure("", r, c, args.bmc_budget))
+            b = statistics.median(x["build_s"] for x in runs["base"])
+            t = statistics.median(x["build_s"] for x in runs["this"])
+            line = (f"{size}: build of transition 0, median of {args.repeats}: {args.base} {b:.1f} s, "
+                    f"this tree {t:.1f} s ({b / t:.2f} x)")
+            if args.bmc_budget:
+                db = statistics.median(x["depth"] for x in runs["base"])
+                dt = statistics.median(x["depth"] for x in runs["this"])
+                line += f"; BMC depth in {args.bmc_budget:g} s: {db:g} vs {dt:g}"
+            print(line, flush=True)
+
+
+if __name__ == "__main__":
+    main()
