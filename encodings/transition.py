@@ -41,6 +41,21 @@ def _select(cases: list[tuple[z3.BoolRef, z3.ExprRef]], default: z3.ExprRef) -> 
     return out
 
 
+def _select_exclusive(cases: list[tuple[z3.BoolRef, z3.ExprRef]], default: z3.ExprRef) -> z3.ExprRef:
+    """_select for pairwise exclusive conditions (one slot each): the cases that give the same
+    value (z3's hash-consed terms, compared by id) share one If, and those that give the
+    default none; with exclusive conditions the term means the same as _select's chain."""
+    groups: dict[int, tuple[z3.ExprRef, list[z3.BoolRef]]] = {}
+    skip = default.get_id()
+    for cond, val in cases:
+        if val.get_id() != skip:
+            groups.setdefault(val.get_id(), (val, []))[1].append(cond)
+    out = default
+    for val, conds in reversed(list(groups.values())):
+        out = z3.If(_or(conds), val, out)
+    return out
+
+
 def z3_holds(g: GNode, value: Callable[[Atom], z3.BoolRef]) -> z3.BoolRef:
     """Truth of a ground formula over z3 atom values (closed world)."""
     if isinstance(g, GAtom):
@@ -83,6 +98,7 @@ class ZActivePromise:
     atom: Atom
     dni: z3.BoolRef
     order: tuple[int, int]
+    members: tuple[tuple[int, int], ...] = ()   # the (slot, template) pairs it stands for
 
 
 @dataclass(frozen=True)
@@ -229,7 +245,7 @@ class Encoding:
                                                 self.time(0))
             dni = _or(z3.And(c, z3.BoolVal(t.dni)) for c, t in tmpl)
             out.append(ZActivePromise(("cur", b, atom, neg, j), z3.And(base, here, self.stands(v, b, valid)),
-                                      neg, valid, atom, dni, (min(members)[0], j)))
+                                      neg, valid, atom, dni, (min(members)[0], j), tuple(members)))
         v.cache[key] = out
         return out
 
@@ -239,7 +255,7 @@ class Encoding:
         for (s, k), (p, valid, _) in v.orphan[b].items():
             t = self.scn.slots[s].promises[k]
             out.append(ZActivePromise(("orph", b, s, k), z3.And(p, self.stands(v, b, valid)), t.negated,
-                                      valid, t.atom, z3.BoolVal(t.dni), (s, k)))
+                                      valid, t.atom, z3.BoolVal(t.dni), (s, k), ((s, k),)))
         return out
 
     def all_promises(self, v: StateVars, b: int) -> list[ZActivePromise]:
@@ -674,15 +690,22 @@ class Encoding:
         return z3.Not(delayed[r]) if r in base else z3.BoolVal(False)
 
     def _commit_for(self, v: StateVars, a: int, slot_sel: z3.BitVecRef, fat: z3.BitVecRef) -> Writes:
-        """commit_values with the slot chosen by the selector (an ite over the agent's slots)."""
-        per = {s: self.commit_values(v, a, s, fat) for s in self.scn.agent_slots[a]}
-        out = Writes(v)
-        if not per:
-            return out
-        slots = list(per)
-        for name in per[slots[-1]].names():
-            cases = [(slot_sel == s, per[s].values[name]) for s in slots[:-1]]
-            out.values[name] = _select(cases, per[slots[-1]].values[name])
+        """commit_values with the slot chosen by the selector (an ite over the agent's slots).
+        Built once per agent and selector (formulate_goals and retry_next_child differ only in
+        the formulation time `fat`, written last)."""
+        key = ("commit_for", a, slot_sel.get_id())
+        if key not in v.cache:
+            per = {s: self.commit_values(v, a, s, fat) for s in self.scn.agent_slots[a]}
+            chosen = Writes(v)
+            if per:
+                slots = list(per)
+                for name in sorted(per[slots[-1]].names()):
+                    cases = [(slot_sel == s, per[s].values[name]) for s in slots[:-1]]
+                    chosen.values[name] = _select_exclusive(cases, per[slots[-1]].values[name])
+            v.cache[key] = chosen
+        out = Writes(v).update(v.cache[key])
+        if self.scn.agent_slots[a]:
+            out[v.gfat[a]] = fat
         return out
 
     def effect_expand_goal(self, v: StateVars, a: int, sel: Selector) -> Writes:
@@ -695,9 +718,9 @@ class Encoding:
         u = Writes(v)
         if per:
             slots = list(per)
-            for name in per[slots[-1]].names():
+            for name in sorted(per[slots[-1]].names()):
                 cases = [(v.gslot[a] == s, per[s].values[name]) for s in slots[:-1]]
-                u.values[name] = _select(cases, per[slots[-1]].values[name])
+                u.values[name] = _select_exclusive(cases, per[slots[-1]].values[name])
         u[v.asked[a]] = self.w.none_time
         return u
 
