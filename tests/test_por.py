@@ -186,7 +186,7 @@ def test_reduced_search_prunes_and_agrees_on_xenonite() -> None:
 def test_violations_are_found_at_the_same_depth_and_replay() -> None:
     """The planted bugs, at their entries' depths: violated by both, equally deep."""
     for e in CATALOGUE:
-        if not e.planted:
+        if e.planted not in PROPERTIES:   # none, or a liveness property (waits_end)
             continue
         scn = e.scenario()
         v = check_explicit(scn, (e.planted,), e.depth, reduction="sleep")[0]
