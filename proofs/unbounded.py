@@ -30,7 +30,7 @@ from promisecheck.proofs.certificate import (
     shift,
 )
 from promisecheck.proofs.lemmas import Lemma, candidates, houdini
-from promisecheck.proofs.system import ScenarioSystem
+from promisecheck.proofs.system import HorizonSystem, ScenarioSystem
 from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, PROVED, UNKNOWN, Progress, Verdict
 from promisecheck.properties.claims import PROPERTIES
 
@@ -87,7 +87,10 @@ def kinduction_system(system: UnboundedSystem, name: str, max_k: int, lemmas: li
         base = bmc_system(system, (name,), k - 1, clock.left())[name]
         if base.status != HOLDS_TO_DEPTH:
             return base
-        return _certified(system, Certificate(name, inv, "kind", k), clock,
+        # k = 1: the step says Inv ∧ P is inductive (P, the state claim, is assumed at state
+        # 0), so that is the certificate's invariant; the lemmas alone need not imply P.
+        cert_inv = z3.And(inv, z3.Not(_falsy(system.bad(name, "state", 0)))) if k == 1 else inv
+        return _certified(system, Certificate(name, cert_inv, "kind", k), clock,
                           f"{k}-induction with {len(lemmas)} lemmas")
     return Verdict(name, UNKNOWN, max_k, f"not {max_k}-inductive (even with {len(lemmas)} "
                    "lemmas); a larger k or a stronger lemma is needed", seconds=clock.elapsed())
@@ -175,10 +178,20 @@ def pdr_system(system: UnboundedSystem, name: str, lemmas: list[Lemma], clock: _
 # ============================================================================ entry points
 def prove(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, engine: str = "kind",
           max_k: int = 10, budget: float | None = None,
-          progress: Callable[[Progress], None] | None = None) -> dict[str, Verdict]:
-    """Each property by `engine` ("kind" or "pdr"), lemmas proved once per scenario first."""
-    system = ScenarioSystem(scn)
-    return prove_system(system, candidates(system.enc), properties, engine, max_k, budget, progress)
+          progress: Callable[[Progress], None] | None = None,
+          horizon: bool = False) -> dict[str, Verdict]:
+    """Each property by `engine` ("kind" or "pdr"), lemmas proved once per scenario first.
+    `horizon`: prove it over `HorizonSystem` (states up to the encoding's exact range, the
+    horizon BMC refuses to pass too), which the timing lemmas need; the verdict and the
+    certificate say so."""
+    system = HorizonSystem(scn) if horizon else ScenarioSystem(scn)
+    out = prove_system(system, candidates(system.enc), properties, engine, max_k, budget, progress)
+    if horizon:
+        for v in out.values():
+            if v.status == PROVED:
+                v.reason += f", for every state up to time {system.horizon} (HorizonSystem)"
+                v.certificate.horizon = system.horizon
+    return out
 
 
 def prove_system(system: UnboundedSystem, cands: list[Lemma], properties: tuple[str, ...],
