@@ -741,7 +741,7 @@ def _check_parser(sub) -> None:
 def cmd_certify(args: argparse.Namespace) -> int:
     """Re-check a stored certificate against the scenario it names, with z3 and yices."""
     from promisecheck.proofs.certificate import Certificate, check_certificate, read_invariant
-    from promisecheck.proofs.system import ScenarioSystem
+    from promisecheck.proofs.system import HorizonSystem, ScenarioSystem
     src = args.file
     try:
         doc = json.loads(Path(src).read_text(encoding="utf-8"))
@@ -758,8 +758,16 @@ def cmd_certify(args: argparse.Namespace) -> int:
     sa = doc.get("scenario_args")
     if not isinstance(sa, dict):
         raise InputError("#scenario_args must be an object", source=src)
-    system = ScenarioSystem(_replay_scenario(sa, src))
-    cert = Certificate(name, read_invariant(system, text, src), str(doc.get("engine")), k)
+    horizon = doc.get("horizon")
+    if horizon is not None and (not isinstance(horizon, int) or isinstance(horizon, bool)):
+        raise InputError("'horizon' must be an integer or null", source=src)
+    scn = _replay_scenario(sa, src)
+    system = ScenarioSystem(scn) if horizon is None else HorizonSystem(scn, horizon)
+    if horizon is not None and not 0 <= horizon <= system.enc.w.max_now:
+        raise InputError(f"'horizon' {horizon} is past the encoding's exact range "
+                         f"(0..{system.enc.w.max_now})", source=src)
+    cert = Certificate(name, read_invariant(system, text, src), str(doc.get("engine")), k,
+                       horizon=horizon)
     check_certificate(system, cert, args.timeout)
     for line in doc.get("readable") or []:
         print(f"  invariant: {str(line)[:150]}")

@@ -102,6 +102,8 @@ class Certificate:
     engine: str
     k: int = 1
     checks: dict[str, str] = field(default_factory=dict)
+    horizon: int | None = None
+    """Set when the system is proofs/system.HorizonSystem: the latest time of its states."""
 
     def queries(self, system: UnboundedSystem) -> list[tuple[str, z3.BoolRef]]:
         if self.k == 1:
@@ -177,6 +179,7 @@ def write_certificate(path: str | Path, cert: Certificate, system: UnboundedSyst
         raise InputError("exists; refusing to overwrite it", source=str(out))
     doc = {"format": "promisecheck-certificate", "property": cert.property, "engine": cert.engine,
            "k": cert.k, "scenario_args": scenario_args, "checks": cert.checks,
+           "horizon": cert.horizon,
            "invariant_smt2": invariant_smt2(system, cert.invariant),
            "readable": describe_invariant(system, cert.invariant, limit=40)}
     out.write_text(json.dumps(doc, indent=1))

@@ -171,4 +171,42 @@ class ScenarioSystem:
         return Counterexample(name, run.steps, run.states, msg)
 
 
-__all__ = ["SymbolicSystem", "ExplicitSystem", "ScenarioSystem", "KINDS", "bad_or_false"]
+class HorizonSystem(ScenarioSystem):
+    """The ScenarioSystem restricted to states whose `now` is at most `horizon` (default: the
+    encoding's `max_now`): every transition must end in such a state.
+
+    The encoding is exact only up to `max_now` (encodings/layout.py `Widths`: every sum the
+    transition computes from such a state fits below the "no time" value); past it, times
+    wrap (an action started near the top of the range "ends" before it began).  BMC never
+    goes there (the depth fixes the horizon); an unbounded prover over the plain system
+    must reason about those wrapped states too, and every timing fact ("a dispatched goal
+    finishes in a later second") fails in them.  This system drops them: a proof over it
+    says the property holds in every state reachable through states of time ≤ horizon, for
+    every depth — the executive's states past the horizon are refused by every engine
+    alike.  It adds no variable and changes no step; replay and decoding are the
+    ScenarioSystem's."""
+
+    def __init__(self, scn: Scenario, horizon: int | None = None) -> None:
+        super().__init__(scn)
+        self._horizon = horizon
+        self._trans: dict[int, z3.BoolRef] = {}
+
+    @property
+    def horizon(self) -> int:
+        """The latest `now` of a state of this system."""
+        h = self.enc.w.max_now if self._horizon is None else self._horizon
+        if not 0 <= h <= self.enc.w.max_now:
+            raise PromisecheckError(f"horizon {h} is past the encoding's exact range "
+                                    f"(0..{self.enc.w.max_now})")
+        return h
+
+    def trans(self, i: int) -> z3.BoolRef:
+        if i not in self._trans:
+            nxt = self.enc.sv(i + 1).now
+            self._trans[i] = z3.And(self.enc.transition(i),
+                                    z3.ULE(nxt, z3.BitVecVal(self.horizon, nxt.size())))
+        return self._trans[i]
+
+
+__all__ = ["SymbolicSystem", "ExplicitSystem", "ScenarioSystem", "HorizonSystem", "KINDS",
+           "bad_or_false"]
