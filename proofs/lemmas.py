@@ -7,6 +7,17 @@ outcome is UNKNOWN) and the *lock table* (an owner holds what it owns, and owns 
 owner[r] = a ⇔ acq[a][r]).  `houdini` keeps the largest subset that holds initially and is
 inductive relative to itself (Houdini's algorithm: drop every candidate that fails, repeat),
 so a planted bug that breaks a candidate simply loses that lemma; nothing unproved is used.
+
+`goal_history` and `wait_order` are the candidates behind promise_graph_acyclic (the paper's
+lemma and its resource half, docs/results.md "Proofs for every depth"): a live
+formulated-from edge points to a goal that was dispatched, a stale one (its promiser's goal
+is gone) names a formulation second already past or a slot its burst no longer offers, so a
+goal is never born with an edge into it; and under atomic locks a goal waits for a resource
+only before it holds anything (COMMITTED) or, once DISPATCHED, for a delayed resource whose
+PROMISE-r twin it holds, which no other goal can then hold.  Every edge-creating step then
+adds edges out of a goal no non-trivial edge enters, so no cycle can close.  The timing
+candidates need the encoding's exact range: they hold on `HorizonSystem`
+(proofs/system.py) and are dropped on the unrestricted one, where times wrap.
 """
 from __future__ import annotations
 
@@ -17,6 +28,7 @@ import z3
 from promisecheck.encodings.formula_z3 import z3_all as _and
 from promisecheck.encodings.formula_z3 import z3_any as _or
 from promisecheck.encodings.transition import Encoding
+from promisecheck.model.scenario import promise_token
 from promisecheck.model.state import Mode, Outcome, Phase
 from promisecheck.proofs.certificate import UnboundedSystem, shift
 
@@ -69,8 +81,103 @@ def lock_table(enc: Encoding) -> list[Lemma]:
     return out
 
 
+def goal_history(enc: Encoding) -> list[Lemma]:
+    """What a goal's stored times, burst and plan say about its past, and what a
+    formulated-from reference (from_cur/from_slot/from_fat) says about its promiser's goal."""
+    v, scn = enc.sv(0), enc.scn
+    none = enc.none_time()
+    out: list[Lemma] = [("now is within the encoding's exact range",
+                         z3.ULE(v.now, z3.BitVecVal(enc.w.max_now, v.now.size())))]
+    for a, who in enumerate(scn.agents):
+        g = v.has_goal[a]
+        mode = lambda m, a=a: v.gmode[a] == int(m)  # noqa: E731
+        out.append((f"{who}'s goal was formulated no later than now",
+                    z3.Implies(g, z3.ULE(v.gfat[a], v.now))))
+        out.append((f"{who}'s burst started no later than now",
+                    z3.Or(v.burst_at[a] == none, z3.ULE(v.burst_at[a], v.now))))
+        out.append((f"{who}'s goal was formulated at its burst",
+                    z3.Implies(g, v.gfat[a] == v.burst_at[a])))
+        out.append((f"{who} retries only within a burst",
+                    z3.Implies(v.phase[a] == int(Phase.RETRYING), v.burst_at[a] != none)))
+        out.append((f"{who}'s committed goal is not dispatched yet",
+                    z3.Implies(z3.And(g, mode(Mode.COMMITTED)),
+                               z3.And(v.gdat[a] == none, v.pos[a] == 0, z3.Not(v.running[a])))))
+        out.append((f"{who}'s dispatched goal has a dispatch time",
+                    z3.Implies(z3.And(g, mode(Mode.DISPATCHED)), v.gdat[a] != none)))
+        out.append((f"{who}'s running action ends after the goal's formulation",
+                    z3.Implies(z3.And(g, mode(Mode.DISPATCHED), v.running[a]),
+                               z3.ULT(v.gfat[a], v.ends_at[a]))))
+        out.append((f"{who}'s goal past its first action was formulated in an earlier second",
+                    z3.Implies(z3.And(g, mode(Mode.DISPATCHED), v.pos[a] != 0),
+                               z3.ULT(v.gfat[a], v.now))))
+        out.append((f"{who}'s goal finished after dispatch was formulated in an earlier second",
+                    z3.Implies(z3.And(g, mode(Mode.FINISHED), v.gdat[a] != none),
+                               z3.ULT(v.gfat[a], v.now))))
+        out.append((f"{who}'s dispatched goal requires its delayed resources",
+                    z3.Implies(z3.And(g, mode(Mode.DISPATCHED)),
+                               _and(z3.Implies(d, v.req[a][r]) for r, d in v.delayed[a].items()))))
+        awaited = [z3.Implies(z3.And(v.req[a][r], z3.Not(v.acq[a][r])),
+                              v.delayed[a].get(r, z3.BoolVal(False))) for r in v.req[a]]
+        out.append((f"{who}'s dispatched goal waits only for delayed resources",
+                    z3.Implies(z3.And(g, mode(Mode.DISPATCHED)), _and(awaited))))
+        out.append((f"{who}'s finished goal has an outcome",
+                    z3.Implies(z3.And(g, mode(Mode.FINISHED)), v.gout[a] != int(Outcome.UNKNOWN))))
+        plans = [z3.And(v.gslot[a] == s, v.variant[a] == vi)
+                 for s in scn.agent_slots[a] for vi in range(len(scn.slots[s].plans))]
+        out.append((f"{who}'s undecided goal has a plan of its slot",
+                    z3.Implies(z3.And(g, z3.Or(mode(Mode.COMMITTED), mode(Mode.DISPATCHED))), _or(plans))))
+        out.append((f"{who}'s goal is not also a sibling candidate",
+                    z3.Implies(g, _and(z3.Implies(v.gslot[a] == s, z3.Not(c))
+                                       for s, c in v.cand[a].items()))))
+        out.append((f"{who} has formulated-from references only with a goal",
+                    z3.Implies(z3.Not(g), z3.Not(_or(v.from_cur[a])))))
+        for b, other in enumerate(scn.agents):
+            if b == a:
+                continue
+            ref, fs, ff = v.from_cur[a][b], v.from_slot[a][b], v.from_fat[a][b]
+            match = z3.And(v.has_goal[b], v.gslot[b] == fs, v.gfat[b] == ff)
+            promiser = z3.Or(v.gmode[b] == int(Mode.DISPATCHED), v.gmode[b] == int(Mode.FINISHED))
+            out.append((f"{who}'s goal was formulated from a dispatched goal of {other}",
+                        z3.Implies(z3.And(ref, match), z3.And(promiser, v.gdat[b] != none))))
+            out.append((f"{who}'s stale reference to {other} names a past second",
+                        z3.Implies(z3.And(ref, z3.Not(match)), z3.ULT(ff, v.now))))
+            out.append((f"{who}'s stale reference to {other} names no slot {other}'s burst offers",
+                        z3.Implies(z3.And(ref, z3.Not(match), ff == v.burst_at[b]),
+                                   _and(z3.Implies(fs == s, z3.Not(c)) for s, c in v.cand[b].items()))))
+    return out
+
+
+def wait_order(enc: Encoding) -> list[Lemma]:
+    """Under atomic locks: a committed goal holds nothing or all it requires, and holds the
+    PROMISE-r twin of every base resource it holds; a dispatched goal waiting for r holds
+    r's twin."""
+    v, scn = enc.sv(0), enc.scn
+    out: list[Lemma] = []
+    twins = [(r, promise_token(r)) for r in enc.lay.base_resources if promise_token(r) in v.acq[0]]
+    for a, who in enumerate(scn.agents):
+        g = v.has_goal[a]
+        committed = z3.And(g, v.gmode[a] == int(Mode.COMMITTED))
+        dispatched = z3.And(g, v.gmode[a] == int(Mode.DISPATCHED))
+        none_held = z3.Not(_or(v.acq[a].values()))
+        all_held = _and(z3.Implies(v.req[a][r], v.acq[a][r]) for r in v.req[a])
+        out.append((f"{who} has no lock answer pending",
+                    z3.Not(z3.Or(_or(v.pend[a].values()), v.lrej[a]))))
+        out.append((f"{who}'s committed goal holds nothing or all it requires",
+                    z3.Implies(committed, z3.Or(none_held, all_held))))
+        if twins:
+            out.append((f"{who}'s committed goal requires the twin of what it requires or awaits",
+                        z3.Implies(committed, _and(z3.Implies(z3.Or(v.req[a][r], v.delayed[a][r]),
+                                                              v.req[a][t]) for r, t in twins))))
+            out.append((f"{who}'s committed goal holds the twin of what it holds",
+                        z3.Implies(committed, _and(z3.Implies(v.acq[a][r], v.acq[a][t]) for r, t in twins))))
+            out.append((f"{who}'s dispatched goal waiting for r holds r's twin",
+                        z3.Implies(dispatched, _and(z3.Implies(z3.And(v.req[a][r], z3.Not(v.acq[a][r])),
+                                                               v.acq[a][t]) for r, t in twins))))
+    return out
+
+
 def candidates(enc: Encoding) -> list[Lemma]:
-    return type_invariant(enc) + lock_table(enc)
+    return type_invariant(enc) + lock_table(enc) + goal_history(enc) + wait_order(enc)
 
 
 def houdini(system: UnboundedSystem, cands: list[Lemma], timeout_s: float = 60.0) -> list[Lemma]:
@@ -112,4 +219,5 @@ def _survivors(cands: list[Lemma], term: Callable[[Lemma], z3.BoolRef], premise:
     return alive
 
 
-__all__ = ["type_invariant", "lock_table", "candidates", "houdini", "Lemma"]
+__all__ = ["type_invariant", "lock_table", "goal_history", "wait_order", "candidates", "houdini",
+           "Lemma"]
