@@ -21,6 +21,7 @@ candidates need the encoding's exact range: they hold on `HorizonSystem`
 """
 from __future__ import annotations
 
+import time
 from typing import Callable
 
 import z3
@@ -81,6 +82,25 @@ def lock_table(enc: Encoding) -> list[Lemma]:
     return out
 
 
+def goal_modes(enc: Encoding) -> list[Lemma]:
+    """A goal's mode against its outcome, plan position and siblings (lifecycle_legal)."""
+    v, scn = enc.sv(0), enc.scn
+    none = enc.none_time()
+    out: list[Lemma] = []
+    for a, who in enumerate(scn.agents):
+        g = v.has_goal[a]
+        mode = lambda m, a=a: v.gmode[a] == int(m)  # noqa: E731
+        out.append((f"{who}'s committed goal is not dispatched yet",
+                    z3.Implies(z3.And(g, mode(Mode.COMMITTED)),
+                               z3.And(v.gdat[a] == none, v.pos[a] == 0, z3.Not(v.running[a])))))
+        out.append((f"{who}'s finished goal has an outcome",
+                    z3.Implies(z3.And(g, mode(Mode.FINISHED)), v.gout[a] != int(Outcome.UNKNOWN))))
+        out.append((f"{who}'s goal is not also a sibling candidate",
+                    z3.Implies(g, _and(z3.Implies(v.gslot[a] == s, z3.Not(c))
+                                       for s, c in v.cand[a].items()))))
+    return out
+
+
 def goal_history(enc: Encoding) -> list[Lemma]:
     """What a goal's stored times, burst and plan say about its past, and what a
     formulated-from reference (from_cur/from_slot/from_fat) says about its promiser's goal."""
@@ -99,9 +119,6 @@ def goal_history(enc: Encoding) -> list[Lemma]:
                     z3.Implies(g, v.gfat[a] == v.burst_at[a])))
         out.append((f"{who} retries only within a burst",
                     z3.Implies(v.phase[a] == int(Phase.RETRYING), v.burst_at[a] != none)))
-        out.append((f"{who}'s committed goal is not dispatched yet",
-                    z3.Implies(z3.And(g, mode(Mode.COMMITTED)),
-                               z3.And(v.gdat[a] == none, v.pos[a] == 0, z3.Not(v.running[a])))))
         out.append((f"{who}'s dispatched goal has a dispatch time",
                     z3.Implies(z3.And(g, mode(Mode.DISPATCHED)), v.gdat[a] != none)))
         out.append((f"{who}'s running action ends after the goal's formulation",
@@ -120,15 +137,10 @@ def goal_history(enc: Encoding) -> list[Lemma]:
                               v.delayed[a].get(r, z3.BoolVal(False))) for r in v.req[a]]
         out.append((f"{who}'s dispatched goal waits only for delayed resources",
                     z3.Implies(z3.And(g, mode(Mode.DISPATCHED)), _and(awaited))))
-        out.append((f"{who}'s finished goal has an outcome",
-                    z3.Implies(z3.And(g, mode(Mode.FINISHED)), v.gout[a] != int(Outcome.UNKNOWN))))
         plans = [z3.And(v.gslot[a] == s, v.variant[a] == vi)
                  for s in scn.agent_slots[a] for vi in range(len(scn.slots[s].plans))]
         out.append((f"{who}'s undecided goal has a plan of its slot",
                     z3.Implies(z3.And(g, z3.Or(mode(Mode.COMMITTED), mode(Mode.DISPATCHED))), _or(plans))))
-        out.append((f"{who}'s goal is not also a sibling candidate",
-                    z3.Implies(g, _and(z3.Implies(v.gslot[a] == s, z3.Not(c))
-                                       for s, c in v.cand[a].items()))))
         out.append((f"{who} has formulated-from references only with a goal",
                     z3.Implies(z3.Not(g), z3.Not(_or(v.from_cur[a])))))
         for b, other in enumerate(scn.agents):
@@ -176,21 +188,38 @@ def wait_order(enc: Encoding) -> list[Lemma]:
     return out
 
 
-def candidates(enc: Encoding) -> list[Lemma]:
-    return type_invariant(enc) + lock_table(enc) + goal_history(enc) + wait_order(enc)
+EXTRAS: dict[str, tuple[Callable[[Encoding], list[Lemma]], ...]] = {
+    "promise_graph_acyclic": (goal_modes, goal_history, wait_order),
+    "lifecycle_legal": (goal_modes,),
+}
+"""The candidates a property needs beyond the type invariant and the lock table; only the
+properties being proved pay for them in Houdini."""
 
 
-def houdini(system: UnboundedSystem, cands: list[Lemma], timeout_s: float = 60.0) -> list[Lemma]:
+def candidates(enc: Encoding, properties: tuple[str, ...] = ()) -> list[Lemma]:
+    """The type invariant and the lock table, and the EXTRAS of `properties`."""
+    out = type_invariant(enc) + lock_table(enc)
+    for make in dict.fromkeys(f for p in properties for f in EXTRAS.get(p, ())):
+        out += make(enc)
+    return out
+
+
+def houdini(system: UnboundedSystem, cands: list[Lemma], timeout_s: float = 60.0,
+            deadline: float | None = None) -> list[Lemma]:
     """The largest subset of `cands` that holds initially and is inductive as a whole.
 
     Batched: one query asks whether some candidate fails (initially, or after a step from
     states where all survivors hold); every candidate the model falsifies is dropped at once,
-    until the query is unsat.  An unknown answer keeps no candidate (nothing unproved is used)."""
+    until the query is unsat.  A batch the solver cannot decide within `timeout_s` is split
+    and its halves asked on their own, until `deadline` (a time.monotonic() value); an
+    undecided single candidate, or any undecided batch past the deadline, is dropped
+    (nothing unproved is used)."""
     init, t0 = system.init(), system.trans(0)
-    kept = _survivors(cands, lambda c: c[1], init, timeout_s)
+    kept = _survivors(cands, lambda c: c[1], init, timeout_s, deadline)
     while kept:
         conj = _and(c for _, c in kept)
-        nxt = _survivors(kept, lambda c: shift(system, c[1], 0, 1), z3.And(conj, t0), timeout_s)
+        nxt = _survivors(kept, lambda c: shift(system, c[1], 0, 1), z3.And(conj, t0), timeout_s,
+                         deadline)
         if len(nxt) == len(kept):
             return kept
         kept = nxt
@@ -198,13 +227,18 @@ def houdini(system: UnboundedSystem, cands: list[Lemma], timeout_s: float = 60.0
 
 
 def _survivors(cands: list[Lemma], term: Callable[[Lemma], z3.BoolRef], premise: z3.BoolRef,
-               timeout_s: float) -> list[Lemma]:
+               timeout_s: float, deadline: float | None = None) -> list[Lemma]:
     """The candidates no model of `premise` falsifies (as `term`), found by repeated batch
-    queries; [] when the solver cannot decide."""
+    queries (see houdini for what the solver cannot decide)."""
     s = z3.SolverFor("QF_BV")
     s.set("timeout", max(1, int(timeout_s * 1000)))
     s.add(premise)
-    alive = list(cands)
+    return _confirmed(s, list(cands), term, deadline)
+
+
+def _confirmed(s: z3.Solver, alive: list[Lemma], term: Callable[[Lemma], z3.BoolRef],
+               deadline: float | None) -> list[Lemma]:
+    """The part of `alive` the solver shows to hold in every model of its assertions."""
     while alive:
         terms = [term(c) for c in alive]
         with s:
@@ -212,12 +246,17 @@ def _survivors(cands: list[Lemma], term: Callable[[Lemma], z3.BoolRef], premise:
             res = s.check()
             if res == z3.unsat:
                 return alive
-            if res == z3.unknown:
-                return []
-            m = s.model()
-            alive = [c for c, x in zip(alive, terms) if z3.is_true(m.eval(x, model_completion=True))]
+            if res == z3.sat:
+                m = s.model()
+                alive = [c for c, x in zip(alive, terms) if z3.is_true(m.eval(x, model_completion=True))]
+                continue
+        if len(alive) == 1 or (deadline is not None and time.monotonic() >= deadline):
+            return []
+        half = len(alive) // 2
+        return _confirmed(s, alive[:half], term, deadline) + _confirmed(s, alive[half:], term, deadline)
     return alive
 
 
-__all__ = ["type_invariant", "lock_table", "goal_history", "wait_order", "candidates", "houdini",
+__all__ = ["type_invariant", "lock_table", "goal_modes", "goal_history", "wait_order", "EXTRAS",
+           "candidates", "houdini",
            "Lemma"]

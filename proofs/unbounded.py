@@ -185,7 +185,8 @@ def prove(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, engine: str =
     horizon BMC refuses to pass too), which the timing lemmas need; the verdict and the
     certificate say so."""
     system = HorizonSystem(scn) if horizon else ScenarioSystem(scn)
-    out = prove_system(system, candidates(system.enc), properties, engine, max_k, budget, progress)
+    out = prove_system(system, candidates(system.enc, properties), properties, engine, max_k, budget,
+                       progress)
     if horizon:
         for v in out.values():
             if v.status == PROVED:
@@ -198,7 +199,8 @@ def prove_system(system: UnboundedSystem, cands: list[Lemma], properties: tuple[
                  engine: str = "kind", max_k: int = 10, budget: float | None = None,
                  progress: Callable[[Progress], None] | None = None) -> dict[str, Verdict]:
     clock = _Clock(budget)
-    lemmas = houdini(system, cands, timeout_s=60.0 if budget is None else max(1.0, budget / 4))
+    lemmas = houdini(system, cands, timeout_s=60.0 if budget is None else max(1.0, budget / 4),
+                     deadline=None if budget is None else clock.start + budget / 2)
     out: dict[str, Verdict] = {}
     for name in properties:
         if engine == "kind":

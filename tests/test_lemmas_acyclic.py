@@ -7,13 +7,17 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 
+import pytest
+
 from promisecheck.cli.main import main
 from promisecheck.model.scenario import Scenario, compile_scenario
+from promisecheck.proofs.bmc import bmc
 from promisecheck.proofs.certificate import write_certificate
 from promisecheck.proofs.lemmas import candidates, houdini
 from promisecheck.proofs.system import HorizonSystem, ScenarioSystem
-from promisecheck.proofs.unbounded import prove
+from promisecheck.proofs.unbounded import prove, prove_system
 from promisecheck.scenarios.catalogue import entry
+from promisecheck.scenarios.xenonite import xenonite
 
 ACYCLIC = "promise_graph_acyclic"
 PAPER_LEMMA = "R2D2's goal was formulated from a dispatched goal of WALL-E"
@@ -29,7 +33,7 @@ def atomic(name: str) -> Scenario:
 
 
 def kept(system) -> set[str]:
-    return {n for n, _ in houdini(system, candidates(system.enc))}
+    return {n for n, _ in houdini(system, candidates(system.enc, (ACYCLIC,)))}
 
 
 def test_acyclicity_is_proved_by_1_induction_over_the_horizon_system():
@@ -50,6 +54,7 @@ def test_the_timing_lemmas_hold_only_within_the_horizon():
     assert not set(TIMING) & plain, set(TIMING) & plain
 
 
+@pytest.mark.slow
 def test_promises_at_formulation_break_the_papers_lemma_and_nothing_is_proved():
     """bug-promises-at-formulation lets a goal be formulated from a COMMITTED one: the lemma
     "formulated from a dispatched goal" is dropped, and so acyclicity is not proved."""
@@ -69,12 +74,17 @@ def test_per_mutex_locks_lose_the_wait_order_lemmas():
     assert name not in kept(HorizonSystem(entry("scenario3").scenario()))
 
 
+@pytest.mark.slow
 def test_a_horizon_certificate_is_checked_against_the_horizon_system(tmp_path, capsys):
+    """lifecycle_legal of scenario3 with the acyclicity candidates, whose invariant then
+    includes the timing lemmas ("now is within the encoding's exact range")."""
     scn = entry("scenario3").scenario()
-    v = prove(scn, ("lifecycle_legal",), "kind", budget=240, horizon=True)["lifecycle_legal"]
+    system = HorizonSystem(scn)
+    v = prove_system(system, candidates(system.enc, (ACYCLIC,)), ("lifecycle_legal",), "kind",
+                     budget=240)["lifecycle_legal"]
     assert v.status == "proved", v.describe()
-    path = write_certificate(tmp_path / "c.json", v.certificate, HorizonSystem(scn),
-                             {"scenario": "scenario3"})
+    v.certificate.horizon = system.horizon
+    path = write_certificate(tmp_path / "c.json", v.certificate, system, {"scenario": "scenario3"})
     doc = json.loads(path.read_text())
     assert doc["horizon"] == HorizonSystem(scn).horizon, doc["horizon"]
     assert main(["certify", str(path)]) == 0, capsys.readouterr()
@@ -91,3 +101,13 @@ def test_a_horizon_certificate_is_checked_against_the_horizon_system(tmp_path, c
     bad.write_text(json.dumps(doc))
     assert main(["certify", str(bad)]) == 3
     assert "'horizon' must be an integer or null" in capsys.readouterr().err
+
+
+def test_xenonite_2x2_with_per_mutex_locks_has_a_wait_for_cycle_at_depth_6():
+    """Why promise_graph_acyclic is not proved on Xenonite's default (Apr-2022, per-mutex):
+    both robots formulate FILL-CONTAINER of one container, ask, and each wins one of the
+    container and its PROMISE twin.  A replayed counterexample, not a prover's word."""
+    v = bmc(xenonite(robots=2, containers=2), (ACYCLIC,), 6)[ACYCLIC]
+    assert v.status == "violated" and v.depth == 6 and v.trace is not None, v.describe()
+    assert [st.name for st in v.trace.steps][-2:] == ["grant_lock", "grant_lock"], v.trace.steps
+    assert "wait-for cycle" in v.reason and "PROMISE-C" in v.reason, v.reason

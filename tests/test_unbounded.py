@@ -69,12 +69,13 @@ def test_check_json_is_one_object_per_property(capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("engine", ["kind", "pdr"])
+@pytest.mark.parametrize("engine,horizon", [("kind", False), ("pdr", False), ("kind", True)])
 @pytest.mark.parametrize("e", [e for e in CATALOGUE if "violated" in e.expected.values()],
                          ids=lambda e: e.name)
-def test_no_planted_bug_is_ever_proved(engine, e):
+def test_no_planted_bug_is_ever_proved(engine, horizon, e):
+    """Over the plain system and over HorizonSystem, with every property's extra lemmas."""
     bad = tuple(p for p, v in e.expected.items() if v == "violated")
-    for p, v in prove(e.scenario(), bad, engine, budget=20).items():
+    for p, v in prove(e.scenario(), bad, engine, budget=20, horizon=horizon).items():
         assert v.status in ("violated", "unknown"), (e.name, p, v)
         if v.status == "violated":
             assert v.trace is not None, v
