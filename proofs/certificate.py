@@ -119,12 +119,23 @@ class Certificate:
 
 
 def z3_check(query: z3.BoolRef, timeout_s: float | None) -> str:
-    s = z3.Solver()
-    if timeout_s is not None:
-        s.set("timeout", max(1, int(timeout_s * 1000)))
-    s.add(query)
-    r = s.check()
-    return str(r) if r != z3.unknown else f"unknown ({s.reason_unknown()})"
+    """z3's answer: its QF_BV solver (bit-blasting, complete), and z3's general solver only
+    when that one gives up for a reason other than time.  The general solver alone answered
+    "unknown (unknown)" within seconds on a condition Yices proved (scenario3 lifecycle_legal,
+    once in a whole test run; not reproduced alone), which lost a proof."""
+    reasons = []
+    for make in (lambda: z3.SolverFor("QF_BV"), z3.Solver):
+        s = make()
+        if timeout_s is not None:
+            s.set("timeout", max(1, int(timeout_s * 1000)))
+        s.add(query)
+        r = s.check()
+        if r != z3.unknown:
+            return str(r)
+        reasons.append(s.reason_unknown())
+        if any(w in reasons[-1] for w in ("timeout", "canceled", "interrupted")):
+            break
+    return f"unknown ({'; '.join(reasons)})"
 
 
 def smt2_script(query: z3.BoolRef) -> str:
