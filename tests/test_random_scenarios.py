@@ -193,18 +193,22 @@ def _step_hits(scn: Scenario, s: State, st: Step, s2: State, k: int,
             _record(first, name, k)
 
 
-def _bmc_matches_the_executive(scn: Scenario, depth: int, seed: int) -> None:
-    verdicts = bmc(scn, PROPERTIES, depth)
+def _bmc_matches_the_executive(scn: Scenario, depth: int, seed: int | None,
+                               names: tuple[str, ...] = PROPERTIES, label: str = "bmc") -> None:
+    """BMC's first violation depths equal the breadth-first oracle's, every counterexample
+    replays; with a seed (all properties), a simulated run's violations are found no later."""
+    verdicts = bmc(scn, names, depth)
     got = {p: v.depth if v.status == VIOLATED else None if v.status == HOLDS_TO_DEPTH
            else v.describe() for p, v in verdicts.items()}
-    want = first_violations(scn, depth)
-    COUNTS["bmc scenarios"] += 1
-    COUNTS["bmc violations"] += sum(d is not None for d in want.values())
+    want = first_violations(scn, depth, names)
+    COUNTS[f"{label} scenarios"] += 1
+    COUNTS[f"{label} violations"] += sum(d is not None for d in want.values())
     assert got == want, (got, want)
     for p, v in verdicts.items():
         if v.status == VIOLATED:
             _counterexample_replays(scn, p, v.trace.steps, v.trace.states)
-    _simulated_violations_are_found(scn, depth, seed, got)
+    if seed is not None:
+        _simulated_violations_are_found(scn, depth, seed, got)
 
 
 def _counterexample_replays(scn: Scenario, name: str, steps: list[Step],
@@ -299,18 +303,8 @@ def test_scoped_promise_claims_bmc_agrees_with_the_executive(scn: Scenario, dept
     """The symbolic form of each scoped claim fires where its concrete form does: BMC's first
     violation depth equals the breadth-first oracle's, and every counterexample replays."""
     names = scoped_names(scn)
-    if not names:
-        return
-    verdicts = bmc(scn, names, depth)
-    got = {p: v.depth if v.status == VIOLATED else None if v.status == HOLDS_TO_DEPTH
-           else v.describe() for p, v in verdicts.items()}
-    want = first_violations(scn, depth, names)
-    COUNTS["scoped bmc scenarios"] += 1
-    COUNTS["scoped bmc violations"] += sum(d is not None for d in want.values())
-    assert got == want, (got, want)
-    for p, v in verdicts.items():
-        if v.status == VIOLATED:
-            _counterexample_replays(scn, p, v.trace.steps, v.trace.states)
+    if names:
+        _bmc_matches_the_executive(scn, depth, None, names, "scoped bmc")
 
 
 @examples(25)
