@@ -24,7 +24,7 @@ NAMES = ("scenario1", "scenario2", "scenario3", "scenario4", "bug-promises-at-fo
          "bug-no-timeout-promiser-fails", "bug-timeout-shorter-than-promise",
          "bug-take-delayed-resource", "bug-lock-kept-on-failure", "bug-promise-kept-on-failure",
          "bug-reject-to-formulated", "promise-late", "mutual-rejection", "promise-of-the-present",
-         "promise-consumed-early", "xenonite-start-machine-waits")
+         "promise-consumed-early", "xenonite-start-machine-waits", "promiser-fails-with-timeout")
 DEFAULT_END = "(exists (?c - container) (container-filled ?c PROCESSITE))"
 
 
