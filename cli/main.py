@@ -851,12 +851,39 @@ def one_line(text: str) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
+def _on_sigint(signum: int, frame) -> None:
+    """Ctrl-C as KeyboardInterrupt, except inside a finalizer (`__del__`, e.g. z3's AstRef),
+    where Python would print "Exception ignored" and drop it, so the run went on (seen once in
+    tests/test_interrupt.py): there the signal is sent again 50 ms later, to land elsewhere."""
+    f = frame
+    while f is not None:
+        if f.f_code.co_name == "__del__":
+            import os
+            import threading
+            threading.Timer(0.05, os.kill, (os.getpid(), signum)).start()
+            return
+        f = f.f_back
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; its exit code (README.md, "Exit codes")."""
+    import signal
     try:
         args = parser().parse_args(argv)
     except SystemExit as done:   # --help (0) or a bad command line (3, already printed)
         return done.code if isinstance(done.code, int) else EXIT_INPUT
+    ours = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    if ours:
+        signal.signal(signal.SIGINT, _on_sigint)
+    try:
+        return _run_command(args)
+    finally:
+        if ours:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def _run_command(args: argparse.Namespace) -> int:
     try:
         code = args.func(args)
         sys.stdout.flush()
