@@ -303,8 +303,8 @@ def cmd_check(args: argparse.Namespace) -> int:
                       "ran out while compiling the scenario")
             return EXIT_UNKNOWN
         args.budget -= spent
-    for p in props:
-        _refuse_unless(scope_error(p, scn) is None, str(scope_error(p, scn)))
+    wrong = next((e for e in map(lambda p: scope_error(p, scn), props) if e), None)
+    _refuse_unless(wrong is None, str(wrong))
     safety = tuple(p for p in props if is_property(p))
     verdicts = _run_engine(args, scn, safety) if safety else {}
     verdicts.update(_run_liveness(args, scn, tuple(p for p in props if not is_property(p))))
