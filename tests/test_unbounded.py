@@ -8,7 +8,7 @@ import pytest
 import z3
 
 from promisecheck.cli.main import main
-from promisecheck.proofs.certificate import Certificate, check_certificate
+from promisecheck.proofs.certificate import Certificate, check_certificate, conditions
 from promisecheck.proofs.system import ScenarioSystem
 from promisecheck.proofs.unbounded import prove
 from promisecheck.scenarios.catalogue import CATALOGUE, entry
@@ -31,6 +31,22 @@ def test_a_certificate_that_proves_nothing_is_rejected():
     assert not cert.confirmed, cert.checks
     assert cert.checks["z3"].startswith("sat on Inv ⇒ ¬bad_state"), cert.checks
     assert cert.checks["yices"].startswith("sat on Inv ⇒ ¬bad_state"), cert.checks
+
+
+def test_one_conjunct_that_is_not_inductive_sinks_the_whole_certificate():
+    """The re-check asks each conjunct of Inv′ on its own: a proved invariant with one more
+    conjunct that holds initially but is not kept (`ended` stays false) is rejected by both
+    solvers on the inductiveness condition, and the proved invariant alone is confirmed."""
+    system = ScenarioSystem(entry("scenario3").scenario())
+    v = prove(entry("scenario3").scenario(), ("resources_held_exclusively",), "kind", budget=120)
+    good = v["resources_held_exclusively"].certificate.invariant
+    ended = next(x for x in system.vars_of(0) if str(x) == "ended@0")
+    bad = z3.And(good, ended == z3.BoolVal(False))
+    assert len(conditions(system, bad, "resources_held_exclusively")[1].goals) > 10
+    cert = check_certificate(system, Certificate("resources_held_exclusively", bad, "test"))
+    assert cert.checks == {"z3": "sat on Inv ∧ T ⇒ Inv′", "yices": "sat on Inv ∧ T ⇒ Inv′"}, cert.checks
+    again = check_certificate(system, Certificate("resources_held_exclusively", good, "test"))
+    assert again.confirmed, again.checks
 
 
 def test_a_planted_bug_is_violated_with_a_replayed_trace_not_proved():
