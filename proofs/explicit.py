@@ -61,6 +61,9 @@ EXPLORED_TO_DEPTH = "explored to depth"
 """Exploration status: every state within `depth` steps was visited, and there may be more."""
 EXHAUSTED = "exhausted"
 """Exploration status: a level came out empty, so every reachable state was visited."""
+DECIDED = "every property decided"
+"""Exploration status: every property it was asked to check was violated by level `reached`,
+so the search stopped there."""
 STATE_LIMIT = "unknown: state limit"
 TIME_BUDGET = "unknown: time budget"
 STOPPED_BY_INTERRUPT = "unknown: interrupted"
@@ -95,7 +98,8 @@ class Exploration:
     level visited completely and `reason` says why).  `scn` is the Scenario when the system
     is a ScenarioSystem, else None.  `reduction` is "none" or "sleep" (proofs/por.py: the same
     states, fewer edges); `transitions` counts the steps applied, `pruned` the steps a sleep
-    set skipped."""
+    set skipped.  `hits`: for each property the search was asked to check as it went, the
+    first violation in BFS order (None: none within the levels 0..reached)."""
     scn: Scenario | None
     init: State
     graph: nx.DiGraph
@@ -111,6 +115,7 @@ class Exploration:
     reduction: str = "none"
     transitions: int = 0
     pruned: int = 0
+    hits: dict[str, "Violation | None"] = field(default_factory=dict)
 
     def level(self, k: int) -> list[State]:
         """The states first reached at depth k, in the order BFS found them."""
@@ -129,22 +134,26 @@ class Exploration:
 # ============================================================================ exploration
 def explore(scn: Scenario, depth: int, *, max_states: int = DEFAULT_MAX_STATES,
             budget: float | None = None, progress: Callable[[BfsProgress], None] | None = None,
-            reduction: str = "none") -> Exploration:
+            reduction: str = "none", properties: tuple[str, ...] = ()) -> Exploration:
     """`explore_system` on the scenario's executive."""
     return explore_system(ScenarioSystem(scn, horizon_for_depth(scn, depth)), depth,
                           max_states=max_states, budget=budget,
-                          progress=progress, reduction=reduction)
+                          progress=progress, reduction=reduction, properties=properties)
 
 
 def explore_system(system: ExplicitSystem, depth: int, *, max_states: int = DEFAULT_MAX_STATES,
                    budget: float | None = None,
                    progress: Callable[[BfsProgress], None] | None = None,
-                   reduction: str = "none") -> Exploration:
+                   reduction: str = "none", properties: tuple[str, ...] = ()) -> Exploration:
     """Breadth-first search from the initial state, level by level, up to `depth` steps.
 
-    A level is added to the graph only when it was built completely: if it would take the
-    graph past `max_states` states, the time budget runs out or the user interrupts, the
-    search stops with the levels before it and says so in `status`."""
+    A level is added to the graph only when it was built completely — and, for each of
+    `properties` not yet violated, its step claims on the edges into the level and its state
+    claims on the level's states were evaluated (`Exploration.hits`; the same first
+    violations `first_violation` finds afterwards, so the time budget covers them): if it
+    would take the graph past `max_states` states, the time budget runs out or the user
+    interrupts, the search stops with the levels before it and says so in `status`.  Once
+    every property has a violation, the search stops (status DECIDED)."""
     start = time.monotonic()
     if max_states < 1:
         raise InputError(f"max_states must be at least 1 (the initial state), got {max_states}",
@@ -158,8 +167,14 @@ def explore_system(system: ExplicitSystem, depth: int, *, max_states: int = DEFA
     graph = nx.DiGraph()
     graph.add_node(init, depth=0)
     exp = Exploration(getattr(system, "scn", None), init, graph, depth, 0, EXPLORED_TO_DEPTH,
-                      [1], [1], system=system, reduction=reduction)
+                      [1], [1], system=system, reduction=reduction,
+                      hits=dict.fromkeys(properties))
     try:
+        if _check_level(exp, 0, [], [init], budget, start) is not None:
+            return _stopped(exp, TIME_BUDGET, f"time budget of {budget:.3g} s ran out while "
+                            "checking depth 0", start)
+        if exp.hits and all(exp.hits.values()):
+            return _stopped(exp, DECIDED, "every property is violated at depth 0", start)
         return _levels(exp, max_states, budget, progress, start)
     except KeyboardInterrupt:
         return _stopped(exp, STOPPED_BY_INTERRUPT,
@@ -182,15 +197,26 @@ def _levels(exp: Exploration, max_states: int, budget: float | None,
         if isinstance(built, _Stop):
             return _stopped(exp, built.status, f"{built.reason} while building depth {k}", start)
         new, edges = built
-        exp.transitions += sum(len(st) for st in edges.values())
         _add_level(graph, new, edges, k)
-        exp.reached, front = k, new
+        try:
+            stop = _check_level(exp, k, front, new, budget, start)
+        except KeyboardInterrupt:
+            _remove_level(graph, front, new)
+            raise
+        if stop is not None:
+            _remove_level(graph, front, new)
+            return _stopped(exp, TIME_BUDGET, f"{stop} while checking depth {k}", start)
+        exp.transitions += sum(len(st) for st in edges.values())
+        exp.reached = k
         exp.frontier.append(len(new))
         exp.counts.append(graph.number_of_nodes())
         if progress:
             progress(BfsProgress(k, graph.number_of_nodes(), time.monotonic() - start))
         if not new:
             return _exhausted(exp, k, start)
+        if exp.hits and all(exp.hits.values()):
+            return _stopped(exp, DECIDED, f"every property is violated by depth {k}", start)
+        front = new
     exp.seconds = time.monotonic() - start
     return exp
 
@@ -211,7 +237,7 @@ def _next_level(system: ExplicitSystem, graph: nx.DiGraph, front: list[State], m
     edges: dict[tuple[State, State], list[Step]] = {}
     for u in front:
         if budget is not None and time.monotonic() - start > budget:
-            return _Stop(TIME_BUDGET, f"time budget of {budget:g} s ran out")
+            return _Stop(TIME_BUDGET, f"time budget of {budget:.3g} s ran out")
         for step, v in system.successors(u):
             edges.setdefault((u, v), []).append(step)
             if v not in graph and v not in new:
@@ -229,7 +255,7 @@ def _sleep_level(exp: Exploration, front: list[State], sleep: dict[State, frozen
     built = sleep_level(exp.system, exp.graph, front, sleep, max_states, budget, start, stats)
     exp.pruned += stats["pruned"]
     if built == "time":
-        return _Stop(TIME_BUDGET, f"time budget of {budget:g} s ran out")
+        return _Stop(TIME_BUDGET, f"time budget of {budget:.3g} s ran out")
     if built == "states":
         return _Stop(STATE_LIMIT, f"state limit of {max_states} states exceeded")
     new, edges, asleep = built
@@ -244,6 +270,38 @@ def _add_level(graph: nx.DiGraph, new: list[State],
         graph.add_node(v, depth=k)
     for (u, v), steps in edges.items():
         graph.add_edge(u, v, steps=tuple(steps))
+
+
+def _remove_level(graph: nx.DiGraph, front: list[State], new: list[State]) -> None:
+    """Undo _add_level: the level's states and every edge out of the level before it."""
+    for u in front:
+        graph.remove_edges_from(list(graph.out_edges(u)))
+    graph.remove_nodes_from(new)
+
+
+def _check_level(exp: Exploration, k: int, front: list[State], new: list[State],
+                 budget: float | None, start: float) -> str | None:
+    """Record in exp.hits, for each property still without one, its first violation at depth
+    k (step claims on the edges out of `front`, then state claims on `new`, the order of
+    first_violation); the reason when the time budget ran out first, else None."""
+    for name in [n for n, hit in exp.hits.items() if hit is None]:
+        for u in front:
+            if budget is not None and time.monotonic() - start > budget:
+                return f"time budget of {budget:.3g} s ran out"
+            hit = _step_hit(exp, name, u, k)
+            if hit:
+                exp.hits[name] = hit
+                break
+        if exp.hits[name] is not None:
+            continue
+        for v in new:
+            if budget is not None and time.monotonic() - start > budget:
+                return f"time budget of {budget:.3g} s ran out"
+            msg = exp.system.violation(name, "state", [v], [], 0)
+            if msg:
+                exp.hits[name] = Violation(k, msg, v)
+                break
+    return None
 
 
 def _stopped(exp: Exploration, status: str, reason: str, start: float) -> Exploration:
@@ -297,7 +355,7 @@ def check_explicit_system(system: ExplicitSystem, properties: tuple[str, ...], d
     (proofs/system.py), otherwise a search that exhausts the states ends as "no counterexample
     up to depth"."""
     exp = explore_system(system, depth, max_states=max_states, budget=budget, progress=progress,
-                         reduction=reduction)
+                         reduction=reduction, properties=properties)
     try:
         return verdicts_of(exp, properties, certify_max_states)
     except KeyboardInterrupt:
@@ -309,7 +367,8 @@ def verdicts_of(exp: Exploration, properties: tuple[str, ...] = PROPERTIES,
                 certify_max_states: int = CERTIFY_MAX_STATES) -> list[Verdict]:
     """The verdicts an exploration supports: violated (minimal depth, replayed trace), proved
     (exhausted and certified), no counterexample up to its depth, or unknown (it stopped early)."""
-    hits = {name: first_violation(exp, name) for name in properties}
+    hits = {name: exp.hits[name] if name in exp.hits else first_violation(exp, name)
+            for name in properties}
     held = tuple(name for name, hit in hits.items() if hit is None)
     try:
         certified = (certify_closed(exp, held, certify_max_states)
@@ -376,7 +435,7 @@ def _not_violated(exp: Exploration, name: str, failed: str | None) -> Verdict:
                            seconds=exp.seconds)
         return Verdict(name, HOLDS_TO_DEPTH, exp.depth, f"{exp.reason}, but not proved: {failed}",
                        seconds=exp.seconds)
-    return Verdict(name, HOLDS_TO_DEPTH, exp.depth, seconds=exp.seconds)
+    return Verdict(name, HOLDS_TO_DEPTH, exp.reached, seconds=exp.seconds)
 
 
 # ============================================================================ certificate

@@ -5,6 +5,7 @@ small catalogue entries at small depths; `-m slow` runs the whole catalogue deep
 """
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 
 import pytest
@@ -13,6 +14,7 @@ from promisecheck.model.scenario import Scenario, compile_scenario
 from promisecheck.model.state import Step
 from promisecheck.proofs.bmc import bmc
 from promisecheck.proofs.explicit import (
+    DECIDED,
     EXHAUSTED,
     EXPLORED_TO_DEPTH,
     STATE_LIMIT,
@@ -23,10 +25,13 @@ from promisecheck.proofs.explicit import (
     bmc_reachable_levels,
     certify_closed,
     check_explicit,
+    check_explicit_system,
     explore,
+    explore_system,
     first_violation,
     verdicts_of,
 )
+from promisecheck.proofs.system import ScenarioSystem
 from promisecheck.proofs.trace import replay
 from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, PROVED, UNKNOWN, VIOLATED
 from promisecheck.properties.claims import PROPERTIES, check_run
@@ -228,6 +233,56 @@ def test_time_budget_gives_unknown() -> None:
     exp = explore(_scn("scenario4"), 10, budget=0.0)
     assert exp.status == TIME_BUDGET and exp.reached == 0, (exp.status, exp.reached)
     assert all(v.status == UNKNOWN for v in verdicts_of(exp)), exp.reason
+
+
+@pytest.mark.parametrize("name", ["scenario2", "bug-take-delayed-resource", "bug-reject-to-formulated",
+                                  "scenario4"])
+def test_violations_found_during_the_search_are_the_ones_found_after_it(name: str) -> None:
+    """explore(properties=…) evaluates the claims level by level as it goes; its first
+    violations are first_violation's on the graph the search left, property by property."""
+    scn = _scn(name)
+    online = explore(scn, 12, properties=PROPERTIES)
+    after = explore(scn, online.reached)
+    for p in PROPERTIES:
+        assert online.hits[p] == first_violation(after, p), (name, p, online.hits[p])
+    assert any(online.hits.values()), name
+
+
+def test_search_stops_once_every_property_it_checks_is_violated() -> None:
+    e = entry("bug-promises-at-formulation")
+    want = first_violation(explore(e.scenario(), 8), e.planted)
+    exp = explore(e.scenario(), 30, properties=(e.planted,))
+    assert exp.status == DECIDED and exp.reached == want.depth < 30, (exp.status, exp.reached)
+    [v] = verdicts_of(exp, (e.planted,))
+    assert v.status == VIOLATED and v.depth == want.depth, v.describe()
+    [other] = verdicts_of(exp, ("resources_held_exclusively",))
+    assert other.status == HOLDS_TO_DEPTH and other.depth == exp.reached, other.describe()
+
+
+class _SlowClaims:
+    """A ScenarioSystem whose claims take 5 ms each: the search's time goes to checking."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+
+    def __getattr__(self, attr):
+        return getattr(self.inner, attr)
+
+    def violation(self, *args):
+        time.sleep(0.005)
+        return self.inner.violation(*args)
+
+
+def test_the_time_budget_covers_the_property_checks() -> None:
+    """A budget that runs out while a level's claims are evaluated ends the search before that
+    level: the graph holds only fully checked levels, and no property is said to hold."""
+    system = _SlowClaims(ScenarioSystem(_scn("scenario4")))
+    verdicts = check_explicit_system(system, PROPERTIES, 20, budget=1.0)
+    exp = explore_system(system, 20, budget=1.0, properties=PROPERTIES)
+    assert exp.status == TIME_BUDGET and "while checking depth" in exp.reason, exp.reason
+    assert max(d for _, d in exp.graph.nodes(data="depth")) == exp.reached, exp.reached
+    assert all(exp.graph.nodes[u]["depth"] < exp.reached for u, _ in exp.graph.edges), exp.reached
+    assert all(v.status in (UNKNOWN, VIOLATED) for v in verdicts), [v.describe() for v in verdicts]
 
 
 def test_progress_reports_every_depth() -> None:
