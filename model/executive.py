@@ -145,8 +145,29 @@ def passes_formulation(scn: Scenario, s: State, a: int, slot: Slot) -> bool:
     return formulable(p, s.now, slot.lookahead, scn.options.semantics, scn.options.use_promises)
 
 
+_PASSING: dict[tuple[State, int], frozenset[int]] = {}
+_PASSING_FOR: list[Scenario | None] = [None]
+PASSING_CACHE_MAX = 100_000
+"""passing_slots is memoized per (state, agent) for the scenario asked last (the cache is
+emptied when another scenario is asked, or when it holds this many entries).  The successor
+function asks it once per slot for the guards and once per formulate_goals effect, and the
+deadlock claim asks every guard again; on Xenonite 3 × 5 that was over half of the search's
+time (benchmarks/successors.py)."""
+
+
 def passing_slots(scn: Scenario, s: State, a: int) -> frozenset[int]:
-    return frozenset(i for i in scn.agent_slots[a] if passes_formulation(scn, s, a, scn.slots[i]))
+    """The agent's slots that pass the formulation rule in `s` (passes_formulation)."""
+    if _PASSING_FOR[0] is not scn:
+        _PASSING.clear()
+        _PASSING_FOR[0] = scn
+    key = (s, a)
+    got = _PASSING.get(key)
+    if got is None:
+        if len(_PASSING) >= PASSING_CACHE_MAX:
+            _PASSING.clear()
+        got = _PASSING[key] = frozenset(i for i in scn.agent_slots[a]
+                                        if passes_formulation(scn, s, a, scn.slots[i]))
+    return got
 
 
 # --------------------------------------------------------------------------------------------
@@ -291,7 +312,7 @@ def _goal(s: State, a: int, mode: Mode) -> Goal | None:
 
 def can_formulate_goals(scn: Scenario, s: State, a: int, slot: int) -> bool:
     return (_live(s, a) and s.agents[a].phase == Phase.FORMULATING
-            and slot in scn.agent_slots[a] and passes_formulation(scn, s, a, scn.slots[slot]))
+            and slot in passing_slots(scn, s, a))
 
 
 def can_expand_goal(scn: Scenario, s: State, a: int) -> bool:
@@ -495,6 +516,13 @@ def _choices(scn: Scenario, s: State, a: int | None, kind: StepKind) -> Iterable
     if kind.arg is None:
         return (None,)
     if kind.arg == "goal":
+        # Only the phase's own slots can pass the guard (which is still asked): every slot in
+        # FORMULATING, the candidates in RETRYING; same order as sorted(agent_slots).
+        ag = s.agents[a]
+        if kind.name == "formulate_goals":
+            return sorted(scn.agent_slots[a]) if ag.phase == Phase.FORMULATING else ()
+        if kind.name == "retry_next_child":
+            return sorted(ag.candidates) if ag.phase == Phase.RETRYING else ()
         return sorted(scn.agent_slots[a])
     if kind.arg == "resource":
         g = s.agents[a].goal

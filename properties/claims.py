@@ -253,7 +253,13 @@ def slot_mode(s: State, agent: int, slot: int) -> tuple[int, int]:
 def lifecycle_concrete(scn: Scenario, s: State, st: Step, s2: State) -> str | None:
     """lifecycle_legal: every goal's (mode, outcome) changes only along the CX's transitions."""
     for a in range(len(s.agents)):
-        for sl in scn.agent_slots[a]:
+        before, after = s.agents[a], s2.agents[a]
+        if before is after:
+            continue
+        # Every other slot is NONE on both sides (slot_mode).
+        moved = {g.slot for g in (before.goal, after.goal) if g is not None}
+        moved |= before.candidates | after.candidates
+        for sl in (x for x in scn.agent_slots[a] if x in moved):
             x, y = slot_mode(s, a, sl), slot_mode(s2, a, sl)
             if x != y and (x, y) not in LEGAL:
                 return (f"{scn.slots[sl].name}@{scn.agents[a]}: {Mode(x[0]).name}({Outcome(x[1]).name}) → "
