@@ -1,9 +1,15 @@
-"""`--engine auto`: BMC and a prover side by side, in separate processes.
+"""`--engine auto`: a bounded search and a prover side by side, in separate processes.
 
-Per property the first definitive answer wins: *violated* (BMC's trace, replayed on the
-executive in the BMC process) or *proved* (the prover's certificate, re-checked by z3 and
-yices in the prover process, and parsed back here).  When neither is definitive, the verdict
-is BMC's bounded one ("no counterexample up to depth k") or the better-informed unknown.
+The bounded process runs the explicit breadth-first search first (proofs/explicit.py, at most
+BFS_MAX_STATES states and BFS_SHARE of the budget) and then BMC for the properties the search
+left undecided: on Xenonite the search reaches far deeper per second (depth 50 against BMC's 6
+in 60 s on 2 × 2, 6 against 3 on 3 × 5; docs/results.md), BMC stays for scenarios whose levels
+outgrow the state limit.  Per property the first definitive answer wins: *violated* (the
+search's or BMC's trace, replayed on the executive in that process), or *proved* (the prover's
+certificate, re-checked by z3 and yices in the prover process and parsed back here; or the
+search's closed state space, confirmed by the z3 encoding there).  When none is definitive,
+the verdict is the deepest bounded one ("no counterexample up to depth k") or the
+better-informed unknown.
 The processes are forked, so the scenario is not pickled; verdicts come back over a queue
 with certificates as SMT-LIB2 text (z3 terms do not cross processes).
 """
@@ -41,11 +47,29 @@ HARD_TO_PROVE = ("deadlock_freedom", "promises_kept", "promises_achieved")
 tries them last, so that the others get its time first."""
 
 
+BFS_MAX_STATES = 100_000
+"""The bounded process's explicit search stops past this many states (about 1 GB on
+Xenonite 2 × 2) and leaves the rest to BMC."""
+BFS_SHARE = 0.5
+"""With a budget: the share of it the explicit search may use before BMC gets the rest."""
+
+
 def _bmc_job(scn: Scenario, props: tuple[str, ...], depth: int, budget: float | None,
              out: mp.Queue, solver: str | None = None) -> None:
+    """The bounded process: the explicit search, then BMC for what it left unknown."""
     from promisecheck.proofs.bmc import SOLVERS, bmc
-    for name, v in bmc(scn, props, depth, budget, solver=solver or SOLVERS[0]).items():
-        out.put(("bmc", name, v, None))
+    from promisecheck.proofs.explicit import check_explicit
+    start = time.monotonic()
+    searched = {v.property: v for v in check_explicit(
+        scn, props, depth, budget=None if budget is None else budget * BFS_SHARE,
+        max_states=BFS_MAX_STATES)}
+    for name, v in searched.items():
+        out.put(("bfs", name, v, None))
+    rest = tuple(n for n in props if searched[n].status == UNKNOWN)
+    left = None if budget is None else budget - (time.monotonic() - start)
+    if rest and (left is None or left > 1.0):
+        for name, v in bmc(scn, rest, depth, left, solver=solver or SOLVERS[0]).items():
+            out.put(("bmc", name, v, None))
     out.put(("bmc", None, None, None))
 
 
@@ -97,7 +121,7 @@ def portfolio(scn: Scenario, props: tuple[str, ...], depth: int, budget: float |
                 if engine == "bmc" and budget is None:   # the prover's grace starts now
                     stop = time.monotonic() + max(PROVER_AFTER_BMC_S, time.monotonic() - start)
                 continue
-            got[name][engine] = _with_certificate(scn, v, text)
+            got[name][engine] = _with_certificate(scn, v, text, engine)
             if progress:
                 progress(Progress(v.depth, time.monotonic() - start,
                                   [n for n in props if not _decided(got[n])]))
@@ -114,9 +138,10 @@ def portfolio(scn: Scenario, props: tuple[str, ...], depth: int, budget: float |
     return {n: _best(n, got[n]) for n in props}
 
 
-def _with_certificate(scn: Scenario, v: Verdict, text) -> Verdict:
-    """A proved verdict's certificate parsed back; without one it is not proved."""
-    if v.status != PROVED:
+def _with_certificate(scn: Scenario, v: Verdict, text, engine: str = "pdr") -> Verdict:
+    """A prover's proved verdict with its certificate parsed back; without one it is not
+    proved.  The search's proved verdict (engine "bfs") was confirmed in its own process."""
+    if v.status != PROVED or engine == "bfs":
         return v
     if text is None:
         return replace(v, status=UNKNOWN, reason=f"proved without a certificate: {v.reason}")
@@ -132,11 +157,14 @@ def _decided(by_engine: dict[str, Verdict]) -> bool:
 
 
 def _best(name: str, by_engine: dict[str, Verdict]) -> Verdict:
-    """Violated or proved first; then BMC's bounded verdict; then any unknown."""
-    for status in (VIOLATED, PROVED, HOLDS_TO_DEPTH):
+    """Violated or proved first; then the deepest bounded verdict; then any unknown."""
+    for status in (VIOLATED, PROVED):
         for v in by_engine.values():
             if v.status == status:
                 return v
+    bounded = [v for v in by_engine.values() if v.status == HOLDS_TO_DEPTH]
+    if bounded:
+        return max(bounded, key=lambda v: v.depth)
     reasons = "; ".join(f"{e}: {v.reason}" for e, v in by_engine.items()) or "no engine answered"
     return Verdict(name, UNKNOWN, max([v.depth for v in by_engine.values()] + [-1]), reasons)
 

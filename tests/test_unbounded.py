@@ -98,8 +98,9 @@ def test_no_planted_bug_is_ever_proved(engine, horizon, e):
 
 
 def test_auto_takes_the_first_definitive_answer_of_either_engine():
-    """bmc and pdr in two processes: a planted bug's violation comes from BMC (replayed), the
-    proof of another property from PDR with its certificate parsed back and confirmed."""
+    """The bounded search and pdr in two processes: a planted bug's violation comes from the
+    bounded process (replayed), the proof of another property from PDR with its certificate
+    parsed back and confirmed."""
     from promisecheck.proofs.portfolio import portfolio
     got = portfolio(entry("bug-promises-at-formulation").scenario(),
                     ("promise_graph_acyclic", "resources_held_exclusively"), 8, 120)
