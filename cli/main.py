@@ -353,6 +353,17 @@ def _run_liveness(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...
                 print(f"lasso depth {pr.depth:>3}  {pr.seconds:7.1f} s  open: "
                       f"{', '.join(pr.open) or '-'}", file=sys.stderr, flush=True)
         return check_liveness_bmc(scn, props, args.depth, args.budget, progress)
+    if args.liveness == "swarm":
+        from promisecheck.proofs.swarm_lasso import swarm_liveness
+        print(f"liveness ({', '.join(props)}): fair lassos on simulated missions (sampled)",
+              file=sys.stderr, flush=True)
+
+        def mission(pr) -> None:
+            print(f"mission {pr.mission.describe()}: {pr.steps} steps, {pr.status}  "
+                  f"{pr.seconds:7.1f} s  {pr.cycles} cycles closed  open: "
+                  f"{', '.join(pr.open) or '-'}", file=sys.stderr, flush=True)
+        return swarm_liveness(scn, props, args.budget, max_missions=args.missions,
+                              progress=mission)
     from promisecheck.proofs.lasso import check_liveness
     print(f"liveness ({', '.join(props)}): explicit search for fair lassos in abstract time",
           file=sys.stderr, flush=True)
@@ -397,9 +408,10 @@ def _check_engine_options(args: argparse.Namespace) -> None:
         _refuse_unless(args.solver is None,
                        f"--solver applies to --engine bmc or auto only, not {args.engine}")
     if args.engine != "swarm":
-        for opt in ("missions", "starts_per_mission"):
-            _refuse_unless(getattr(args, opt) is None,
-                           f"--{opt.replace('_', '-')} applies to --engine swarm only")
+        _refuse_unless(args.starts_per_mission is None,
+                       "--starts-per-mission applies to --engine swarm only")
+        _refuse_unless(args.missions is None or args.liveness == "swarm",
+                       "--missions applies to --engine swarm or --liveness swarm only")
     if args.depth is None:
         args.depth = SWARM_K if args.engine == "swarm" else 30
     if args.engine != "bfs":
@@ -732,9 +744,10 @@ def _check_parser(sub) -> None:
                         "certificate and trace paths) instead of the table")
     p.add_argument("--solver", choices=SOLVERS, default=None,
                    help=f"bmc only: z3 solver set-up (default {SOLVERS[0]})")
-    p.add_argument("--liveness", choices=("explicit", "bmc"), default="explicit",
+    p.add_argument("--liveness", choices=("explicit", "bmc", "swarm"), default="explicit",
                    help="liveness properties: explicit search of the whole abstract state graph "
-                        "(default), or BMC for fair lassos of at most --depth steps")
+                        "(default), BMC for fair lassos of at most --depth steps, or fair "
+                        "lassos on simulated missions (sampled: no lasso is unknown)")
     p.add_argument("--max-states", type=_integer(1), default=None,
                    help=f"bfs only: give up (unknown) beyond this many states "
                         f"(default {DEFAULT_MAX_STATES})")
@@ -743,8 +756,8 @@ def _check_parser(sub) -> None:
                         "the same states and verdicts at the same depths from fewer transitions; "
                         "safety properties only")
     p.add_argument("--missions", type=_integer(1), default=None,
-                   help="swarm only: stop after this many simulated missions (default: until "
-                        "the budget runs out)")
+                   help="--engine swarm or --liveness swarm: stop after this many simulated "
+                        "missions (default: until the budget runs out)")
     p.add_argument("--starts-per-mission", type=_integer(1), default=None,
                    help=f"swarm only: start states taken from each mission (default {SWARM_STARTS})")
     p.add_argument("--may-stall", action="append", default=[], metavar="ROBOT",

@@ -299,7 +299,9 @@ class StartSearch:
         return self.system.confirm(name, kind, start.steps + steps, start.states[:-1] + states)
 
 
-def _simulate(scn: Scenario, mission: Mission, max_steps: int, deadline: float | None) -> Run:
+def simulate_mission(scn: Scenario, mission: Mission, max_steps: int, deadline: float | None) -> Run:
+    """The mission's run of the executive: its seed, scheduler and failure rates, at most
+    `max_steps` steps, stopped at `deadline` (a time.monotonic() value)."""
     budget = None if deadline is None else max(0.01, deadline - time.monotonic())
     rng = random.Random(mission.seed)
     return simulate(scn, mission.seed, max_steps=max_steps, chooser=mission_chooser(rng, mission),
@@ -381,7 +383,7 @@ class _SwarmRun:
             if not self.open_ or self.out_of_time() or stale >= SATURATED:
                 self.saturated = stale >= SATURATED
                 return
-            sim = _simulate(self.scn, mission, mission_steps, self.deadline)
+            sim = simulate_mission(self.scn, mission, mission_steps, self.deadline)
             stale = 0 if any(s not in seen for s in sim.states) else stale + 1
             seen.update(sim.states)
             self.cov.missions += 1
@@ -464,6 +466,6 @@ class _SwarmRun:
         return self.verdicts
 
 
-__all__ = ["swarm", "missions", "Mission", "Coverage", "SwarmProgress", "StartSearch", "Start",
-           "spread", "mission_chooser", "DEFAULT_K", "DEFAULT_STARTS", "DEFAULT_MISSION_STEPS",
-           "FAILURE_RATES", "Progress"]
+__all__ = ["swarm", "missions", "Mission", "simulate_mission", "Coverage", "SwarmProgress",
+           "StartSearch", "Start", "spread", "mission_chooser", "DEFAULT_K", "DEFAULT_STARTS",
+           "DEFAULT_MISSION_STEPS", "FAILURE_RATES", "Progress"]

@@ -95,7 +95,7 @@ def test_cli_may_stall_is_recorded_and_replayed(tmp_path, capsys):
 
 def test_cli_swarm_options_are_refused_elsewhere_and_bad_robots_named(capsys):
     assert main(["check", "promise-late", "--missions", "3"]) == 3
-    assert "--missions applies to --engine swarm only" in capsys.readouterr().err
+    assert "--missions applies to --engine swarm or --liveness swarm only" in capsys.readouterr().err
     assert main(["check", "promise-late", "--engine", "swarm", "--may-stall", "HAL"]) == 3
     assert "--may-stall HAL: expected a robot's name" in capsys.readouterr().err
 
