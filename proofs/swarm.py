@@ -65,6 +65,11 @@ DEFAULT_K = 4
 DEFAULT_STARTS = 4
 """Start states taken from each mission, spread over it."""
 DEFAULT_START_LIMIT = 30.0
+BMC_SHARE = 0.5
+"""With a budget, the share of the time BMC from start states may take before a mission's
+further starts are skipped (_SwarmRun.bmc_over_share): simulating and judging a mission costs
+seconds on Xenonite 3 × 5, BMC from one start about ten, and the missions are the cheaper
+diversity (the stalled-robot deadlock there is on the 8th mission)."""
 """Seconds one start state's BMC may take before the swarm gives it up and moves on."""
 DEFAULT_MISSION_STEPS = 2000
 """A mission is cut after this many steps (a random-scheduler mission can run to 4000+)."""
@@ -364,6 +369,7 @@ class _SwarmRun:
     start_limit: float = 1e9
     init_checked: int = -1
     saturated: bool = False
+    bmc_seconds: float = 0.0
     rejected: list[str] = field(default_factory=list)
     check_missions: bool = True
 
@@ -393,13 +399,24 @@ class _SwarmRun:
                 self.judge_mission(sim, mission)
             rng = random.Random(mission.seed)
             positions = spread(len(sim.steps), per_mission, rng)
-            for pos in reversed(positions):      # the deepest first: the mission's end
+            for n, pos in enumerate(reversed(positions)):   # the deepest first: the mission's end
                 if not self.open_ or self.out_of_time():
                     return
+                if n > 0 and self.bmc_over_share():
+                    break
                 if sim.states[pos] in used:
                     continue
                 used.add(sim.states[pos])
+                t = time.monotonic()
                 self.one_start(Start(sim.states[:pos + 1], sim.steps[:pos], mission), pos)
+                self.bmc_seconds += time.monotonic() - t
+
+    def bmc_over_share(self) -> bool:
+        """With a budget: BMC from start states has had more than BMC_SHARE of the time so
+        far, so the mission's further starts give way to the next mission (each mission still
+        gets its deepest start).  Without a budget every start runs (a fixed amount of work)."""
+        return (self.deadline is not None
+                and self.bmc_seconds > BMC_SHARE * (time.monotonic() - self.t0))
 
     def judge_mission(self, sim: Run, mission: Mission) -> None:
         """The open properties' concrete checks on the mission itself; each violation, cut at
