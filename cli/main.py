@@ -111,6 +111,8 @@ def _scenario(args: argparse.Namespace, promises: bool = True) -> Scenario:
         opts = replace(opts, pending_timeout=timeout)
     if getattr(args, "semantics", None):
         opts = replace(opts, semantics=args.semantics)
+    if getattr(args, "locks", None):
+        opts = replace(opts, locks=args.locks)
     if getattr(args, "til_planning", False):
         opts = replace(opts, til_planning=True)
     if getattr(args, "latency", None) is not None:
@@ -147,6 +149,10 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
                    help="xenonite, or a file that declares it (default 5)")
     p.add_argument("--semantics", choices=("cx", "paper"), default=None,
                    help="named semantics (default: cx, what the CX code does)")
+    p.add_argument("--locks", choices=("per-mutex", "atomic"), default=None,
+                   help="lock protocol: per-mutex (the CX: one request per mutex, all released "
+                        "on a rejection) or atomic (all of a goal's mutexes at once, the older "
+                        "abstraction); default: the scenario's (per-mutex for built-ins)")
     p.add_argument("--til-planning", action="store_true", default=None,
                    help="a plan that another promise's timed initial literal breaks fails "
                    "planning (docs/cx.md §9.3)")
@@ -419,6 +425,8 @@ def _check_engine_options(args: argparse.Namespace) -> None:
                        f"--max-states applies to --engine bfs only ({args.engine} stores no states)")
         _refuse_unless(args.reduction == "none",
                        f"--reduction applies to --engine bfs only, not {args.engine}")
+    _refuse_unless(not args.horizon or args.engine in ("kind", "pdr"),
+                   f"--horizon applies to --engine kind or pdr only, not {args.engine}")
     if args.engine not in ("kind", "pdr", "auto"):
         _refuse_unless(args.certificates is None,
                        "--certificates applies to --engine kind, pdr or auto (the provers)")
@@ -444,7 +452,7 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
             print(f"proved/decided {len(props) - len(pr.open)}/{len(props)}  {pr.seconds:7.1f} s  "
                   f"open: {', '.join(pr.open) or '-'}", file=sys.stderr, flush=True)
         return prove(scn, props, args.engine, max_k=max(1, args.depth), budget=args.budget,
-                     progress=proving)
+                     progress=proving, horizon=args.horizon)
     if args.engine == "bfs":
         from promisecheck.proofs.explicit import check_explicit
 
@@ -511,7 +519,7 @@ def _scenario_args(args: argparse.Namespace) -> dict:
     sizes = {k: (getattr(args, k, None) or v) if xen else None for k, v in XENONITE_DEFAULTS.items()}
     return {"scenario": args.scenario, **sizes,
             **{k: getattr(args, k, None) for k in ("semantics", "pending_timeout", "no_timeouts",
-                                                    "latency")},
+                                                    "latency", "locks")},
             **file_meta(args),
             **({"may_stall": list(args.may_stall)} if getattr(args, "may_stall", None) else {})}
 
@@ -586,7 +594,7 @@ def _replay_scenario(sa: dict, src: str) -> Scenario:
 _REPLAY_ARGS: dict[str, tuple[type, ...]] = {
     "scenario": (str,), "configuration": (str,), "robots": (int,), "containers": (int,),
     "semantics": (str,), "pending_timeout": (int,), "no_timeouts": (bool,), "may_stall": (list,),
-    "latency": (int,)}
+    "latency": (int,), "locks": (str,)}
 
 
 def _replay_namespace(sa: dict) -> argparse.Namespace:
@@ -596,7 +604,8 @@ def _replay_namespace(sa: dict) -> argparse.Namespace:
         v = sa.get(key)
         if v is not None and (not isinstance(v, types) or (bool not in types and isinstance(v, bool))):
             raise InputError(f"{key} must be a {types[0].__name__}, got {v!r}")
-    for key, choices in (("configuration", ("apr2022", "dec2021")), ("semantics", ("cx", "paper"))):
+    for key, choices in (("configuration", ("apr2022", "dec2021")), ("semantics", ("cx", "paper")),
+                         ("locks", ("per-mutex", "atomic"))):
         if sa.get(key) is not None and sa[key] not in choices:
             raise InputError(f"{key} must be one of {', '.join(choices)}, got {sa[key]!r}")
     def given(key: str, default: object) -> object:
@@ -609,6 +618,7 @@ def _replay_namespace(sa: dict) -> argparse.Namespace:
                               containers=given("containers", 5) if xen else None,
                               semantics=sa.get("semantics"), pending_timeout=sa.get("pending_timeout"),
                               no_timeouts=bool(sa.get("no_timeouts")), latency=sa.get("latency"),
+                              locks=sa.get("locks"),
                               may_stall=[str(r) for r in sa.get("may_stall") or []])
 
 
@@ -737,6 +747,10 @@ def _check_parser(sub) -> None:
                         "with certificates re-checked by z3 and yices; "
                         "swarm: BMC for --depth steps from states along many simulated missions "
                         "(finds deep violations, proves nothing)")
+    p.add_argument("--horizon", action="store_true",
+                   help="kind/pdr: prove over the states up to the encoding's exact time range "
+                        "(the timing lemmas of acyclicity need it); the verdict and certificate "
+                        "say so")
     p.add_argument("--certificates", default=None, metavar="DIR",
                    help="kind/pdr: write each proved property's certificate to DIR/PROPERTY.cert.json")
     p.add_argument("--json", action="store_true",

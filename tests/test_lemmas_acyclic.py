@@ -111,3 +111,33 @@ def test_xenonite_2x2_with_per_mutex_locks_has_a_wait_for_cycle_at_depth_6():
     assert v.status == "violated" and v.depth == 6 and v.trace is not None, v.describe()
     assert [st.name for st in v.trace.steps][-2:] == ["grant_lock", "grant_lock"], v.trace.steps
     assert "wait-for cycle" in v.reason and "PROMISE-C" in v.reason, v.reason
+
+
+def test_the_atomic_lock_proof_from_the_command_line(tmp_path, capsys):
+    """`--locks atomic --horizon`: the same proof as above from `check`, its certificate
+    re-checked by `certify` over the recorded horizon and lock protocol; --horizon is refused
+    for an engine that proves nothing."""
+    argv = ["check", "scenario3", "--locks", "atomic", "--engine", "kind", "--horizon",
+            "--property", ACYCLIC, "--certificates", str(tmp_path), "--budget", "240"]
+    assert main(argv) == 0, capsys.readouterr()
+    assert "up to time" in capsys.readouterr().out
+    cert = tmp_path / f"{ACYCLIC}.cert.json"
+    doc = json.loads(cert.read_text())
+    assert doc["scenario_args"]["locks"] == "atomic" and doc["horizon"], doc["scenario_args"]
+    assert main(["certify", str(cert)]) == 0, capsys.readouterr()
+    assert "re-checked: proved" in capsys.readouterr().out
+    assert main(["check", "scenario3", "--horizon", "--engine", "bmc"]) == 3
+    assert "--horizon applies to --engine kind or pdr only" in capsys.readouterr().err
+
+
+def test_locks_option_is_the_lock_race_switch_and_is_replayed(tmp_path, capsys):
+    """scenario2: the per-mutex lock race makes a wait-for cycle, atomic locks do not; a trace
+    checked with --locks atomic records it and replays under it."""
+    base = ["check", "scenario2", "--engine", "bfs", "--property", ACYCLIC]
+    assert main(base) == 1
+    assert main(base + ["--locks", "atomic"]) == 0, capsys.readouterr()
+    trace = tmp_path / "t.itf.json"
+    assert main(["check", "bug-promises-at-formulation", "--engine", "bfs", "--property", ACYCLIC,
+                 "--locks", "atomic", "--trace", str(trace)]) == 1
+    assert json.loads(trace.read_text())["#meta"]["scenario_args"]["locks"] == "atomic"
+    assert main(["replay", str(trace)]) == 0, capsys.readouterr().err
