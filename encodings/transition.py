@@ -116,8 +116,14 @@ class Encoding:
     most `max_now` (default: the scenario's horizon; `for_depth` derives it from a depth)."""
 
     def __init__(self, scn: Scenario, max_now: int | None = None,
-                 on_build: Callable[[str, int, int], None] | None = None) -> None:
+                 on_build: Callable[[str, int, int], None] | None = None,
+                 monitors: bool = True) -> None:
         self.scn = scn
+        self.monitors = monitors
+        """False: the cone of influence of every claim but promises_achieved — the transition
+        leaves the `ach` history variables (about half of Xenonite's state variables)
+        unconstrained after state 0, since no other claim, guard or effect reads them
+        (properties/claims.py `needs_monitors`)."""
         self.on_build = on_build
         """Called as (what, done, total) while the transition is built (progress, budgets:
         it may raise to stop the build)."""
@@ -1013,7 +1019,7 @@ class Encoding:
         cur, nxt = v.all_vars(), w.all_vars()
         conj += [nxt[name] == self.next_value(name, cur[name], cases, sel) for name in nxt
                  if not name.startswith(MONITOR_PREFIX)]
-        for a in range(self.n):
+        for a in range(self.n if self.monitors else 0):
             for key, var in w.ach[a].items():
                 name = w.name_of(var)
                 conj.append(var == z3.Or(self.next_value(name, cur[name], cases, sel),

@@ -36,7 +36,7 @@ from promisecheck.proofs.verdict import (
     Verdict,
     interrupt_in_ctypes,
 )
-from promisecheck.properties.claims import PROPERTIES
+from promisecheck.properties.claims import PROPERTIES, needs_monitors
 
 SOLVERS = ("incremental-bv", "incremental-smt", "fresh-bv", "fresh-yices", "fresh-bitwuzla")
 """z3 set-ups first (the first is the default), then other solvers of proofs/solvers.py, each
@@ -191,7 +191,8 @@ def bmc(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, depth: int = 20
         solver: str = "incremental-bv") -> dict[str, Verdict]:
     """Check each property of the scenario on all paths of exactly 0..depth transitions
     (bmc_system on ScenarioSystem(scn))."""
-    system = ScenarioSystem(scn, horizon_for_depth(scn, depth), build_watch(budget, progress))
+    system = ScenarioSystem(scn, horizon_for_depth(scn, depth), build_watch(budget, progress),
+                            monitors=needs_monitors(properties))
     return bmc_system(system, properties, depth, budget, progress, solver)
 
 

@@ -14,6 +14,7 @@ know nothing else, so each is also tested on tiny hand-written systems (tests/te
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any, Callable, Hashable, Protocol, Sequence
 
 import z3
@@ -30,6 +31,7 @@ from promisecheck.model.errors import PromisecheckError
 from promisecheck.model.executive import apply_step, enabled_steps, initial_state, successors
 from promisecheck.model.independence import independent, independent_info, step_info
 from promisecheck.model.scenario import Scenario
+from promisecheck.model.state import State
 from promisecheck.proofs.replay import expect_states, replay_steps
 from promisecheck.proofs.verdict import Counterexample
 from promisecheck.properties.claims import claims_of, violation_at
@@ -90,18 +92,27 @@ class ScenarioSystem:
     (built on first use, so BFS runs on scenarios the encoding does not cover) for BMC."""
 
     def __init__(self, scn: Scenario, max_now: int | None = None,
-                 on_build: Callable[[str, int, int], None] | None = None) -> None:
+                 on_build: Callable[[str, int, int], None] | None = None,
+                 monitors: bool = True) -> None:
         """`max_now`: the latest time of a state the encoding must hold exactly (the engines
-        pass horizon_for_depth); `on_build` is the encoding's build-progress callback."""
+        pass horizon_for_depth); `on_build` is the encoding's build-progress callback;
+        `monitors=False`: the encoding without the promises_achieved history variables'
+        updates (Encoding.monitors), for properties outside their cone; a decoded model's
+        `achieved` fields then mean nothing, and the replay compares states without them."""
         self.scn = scn
-        self.max_now, self.on_build = max_now, on_build
+        self.max_now, self.on_build, self.monitors = max_now, on_build, monitors
         self._enc: Encoding | None = None
 
     @property
     def enc(self) -> Encoding:
         if self._enc is None:
-            self._enc = Encoding(self.scn, self.max_now, self.on_build)
+            self._enc = Encoding(self.scn, self.max_now, self.on_build, self.monitors)
         return self._enc
+
+    def with_monitors(self) -> "ScenarioSystem":
+        """This system with the monitors' updates (itself when it has them): what a proof
+        over the cone of influence is re-checked against."""
+        return self if self.monitors else ScenarioSystem(self.scn, self.max_now)
 
     # ---------------------------------------------------------------- symbolic
     def state_vars(self, i: int) -> Any:
@@ -182,7 +193,12 @@ class ScenarioSystem:
                  what: str) -> Counterexample | str:
         """The one replay compares every state with `states`; then the claim must fire on
         the last state ("state") or the last step ("step") of the replayed trace."""
-        run = replay_steps(self.scn, steps, expect_states(states, what))
+        if not self.monitors:
+            states = [without_achieved(s) for s in states]
+            want = expect_states(states, what)
+            run = replay_steps(self.scn, steps, lambda i, s: want(i, without_achieved(s)))
+        else:
+            run = replay_steps(self.scn, steps, expect_states(states, what))
         if run.mismatch:
             return run.mismatch
         if len(run.states) != len(states):
@@ -192,6 +208,15 @@ class ScenarioSystem:
         if msg is None:
             return "the executive does not confirm the violation on the replayed trace"
         return Counterexample(name, run.steps, run.states, msg)
+
+
+def without_achieved(s: State) -> State:
+    """The state with every goal's `achieved` history emptied (what an encoding without
+    monitors determines)."""
+    agents = tuple(ag if ag.goal is None or not ag.goal.achieved
+                   else replace(ag, goal=replace(ag.goal, achieved=frozenset()))
+                   for ag in s.agents)
+    return s if agents == s.agents else replace(s, agents=agents)
 
 
 class HorizonSystem(ScenarioSystem):
@@ -209,10 +234,13 @@ class HorizonSystem(ScenarioSystem):
     alike.  It adds no variable and changes no step; replay and decoding are the
     ScenarioSystem's."""
 
-    def __init__(self, scn: Scenario, horizon: int | None = None) -> None:
-        super().__init__(scn)
+    def __init__(self, scn: Scenario, horizon: int | None = None, monitors: bool = True) -> None:
+        super().__init__(scn, monitors=monitors)
         self._horizon = horizon
         self._trans: dict[int, z3.BoolRef] = {}
+
+    def with_monitors(self) -> "HorizonSystem":
+        return self if self.monitors else HorizonSystem(self.scn, self._horizon)
 
     @property
     def horizon(self) -> int:
@@ -232,4 +260,4 @@ class HorizonSystem(ScenarioSystem):
 
 
 __all__ = ["SymbolicSystem", "ExplicitSystem", "ScenarioSystem", "HorizonSystem", "KINDS",
-           "bad_or_false"]
+           "bad_or_false", "without_achieved"]

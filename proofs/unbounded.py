@@ -32,7 +32,7 @@ from promisecheck.proofs.certificate import (
 from promisecheck.proofs.lemmas import Lemma, candidates, houdini
 from promisecheck.proofs.system import HorizonSystem, ScenarioSystem
 from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, PROVED, UNKNOWN, Progress, Verdict
-from promisecheck.properties.claims import PROPERTIES
+from promisecheck.properties.claims import PROPERTIES, needs_monitors
 
 ENGINES = ("kind", "pdr")
 
@@ -113,9 +113,12 @@ CHECK_MIN_S = 120.0
 def _certified(system: UnboundedSystem, cert: Certificate, clock: _Clock, how: str) -> Verdict:
     """PROVED only if z3 and Yices both confirm the certificate; else no verdict beyond BMC.
     The re-check gets at least CHECK_MIN_S even when the prover has spent its budget: a proof
-    found is worth checking, and a starved check would say unknown (seen under load)."""
+    found is worth checking, and a starved check would say unknown (seen under load).  A proof
+    over the cone of influence (a system without monitors) is re-checked on the full system:
+    its transition only adds constraints, so an invariant inductive without them stays so."""
     left = clock.left()
-    check_certificate(system, cert, None if left is None else max(left, CHECK_MIN_S))
+    full = system.with_monitors() if hasattr(system, "with_monitors") else system
+    check_certificate(full, cert, None if left is None else max(left, CHECK_MIN_S))
     if cert.confirmed:
         return Verdict(cert.property, PROVED, cert.k, f"{how}; certificate re-checked by z3 and "
                        "yices", seconds=clock.elapsed(), certificate=cert)
@@ -184,7 +187,8 @@ def prove(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, engine: str =
     `horizon`: prove it over `HorizonSystem` (states up to the encoding's exact range, the
     horizon BMC refuses to pass too), which the timing lemmas need; the verdict and the
     certificate say so."""
-    system = HorizonSystem(scn) if horizon else ScenarioSystem(scn)
+    monitors = needs_monitors(properties)
+    system = HorizonSystem(scn, monitors=monitors) if horizon else ScenarioSystem(scn, monitors=monitors)
     out = prove_system(system, candidates(system.enc, properties), properties, engine, max_k, budget,
                        progress)
     if horizon:

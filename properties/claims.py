@@ -487,6 +487,14 @@ def is_property(name: str) -> bool:
     return name in CLAIMS or scope_of(name) is not None
 
 
+def needs_monitors(names) -> bool:
+    """Whether checking these properties needs the encoding's `ach` history variables: only
+    promises_achieved (whole or scoped) reads them (achieved_symbolic); for the others they
+    are outside the cone of influence (encodings/transition.py `Encoding.monitors`)."""
+    return any(n == "promises_achieved" or (scope_of(n) or ("",))[0] == "promises_achieved"
+               for n in names)
+
+
 def claims_of(name: str) -> list[Claim]:
     """The claims of a safety property; a scoped name gets its base's claims restricted to the
     promises of its class (or family) and template."""
@@ -545,7 +553,7 @@ def check_run(scn: Scenario, states: list[State], steps: list[Step],
 
 
 __all__ = ["CLAIMS", "PROPERTIES", "SCOPED_BASES", "Claim", "claims_of", "is_property", "scope_of",
-           "scope_error", "check_run", "wait_for_graph", "legal_pairs", "LEGAL"]
+           "needs_monitors", "scope_error", "check_run", "wait_for_graph", "legal_pairs", "LEGAL"]
 
 
 def violation_at(scn: Scenario, name: str, kind: str, states: list[State], steps: list[Step],
