@@ -46,8 +46,12 @@ def smt2_text(assertions: Sequence[z3.BoolRef], wanted: Sequence[z3.ExprRef]) ->
     s = z3.Solver()
     s.add(*assertions)
     body = s.to_smt2().replace("(check-sat)", "").rstrip()
+    # A wanted variable no assertion mentions (the monitors over the cone of influence) is
+    # declared all the same, so that get-value may ask for it.
+    free = "".join(f"\n(declare-fun {v.sexpr()} () {v.sort().sexpr()})" for v in wanted
+                   if f"(declare-fun {v.sexpr()} " not in body)
     names = " ".join(v.sexpr() for v in wanted)
-    return ("(set-option :produce-models true)\n(set-logic QF_BV)\n" + body +
+    return ("(set-option :produce-models true)\n(set-logic QF_BV)\n" + body + free +
             f"\n(check-sat)\n(get-value ({names}))\n(exit)\n")
 
 
