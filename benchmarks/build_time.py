@@ -58,14 +58,20 @@ def export(rev: str, into: Path) -> Path:
     return into / "pkg"
 
 
-def measure(path: str, r: int, c: int, budget: float) -> dict:
-    done = subprocess.run([sys.executable, "-c", CHILD, path, str(r), str(c), str(budget)],
+def run_child(child: str, path: str, *args: object) -> dict:
+    """Run `child` (a script printing one JSON object with the "file" it imported) in its own
+    process against the tree at `path` ("" for this tree), and check which tree it imported."""
+    done = subprocess.run([sys.executable, "-c", child, path, *map(str, args)],
                           check=True, capture_output=True, text=True)
     out = json.loads(done.stdout.strip().splitlines()[-1])
     want = path or str(ROOT)
     if not out["file"].startswith(want):
         raise SystemExit(f"imported {out['file']}, expected a file under {want}")
     return out
+
+
+def measure(path: str, r: int, c: int, budget: float) -> dict:
+    return run_child(CHILD, path, r, c, budget)
 
 
 def main() -> None:

@@ -10,14 +10,11 @@ file it imported; the states counted must agree between the two trees.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
-from build_time import ROOT, export
+from build_time import export, run_child
 
 CHILD = r"""
 import json, sys, time
@@ -36,12 +33,7 @@ print(json.dumps({"file": ex.__file__, "states": exp.counts[-1], "s": time.perf_
 
 
 def measure(path: str, r: int, c: int, d: int) -> dict:
-    done = subprocess.run([sys.executable, "-c", CHILD, path, str(r), str(c), str(d)],
-                          check=True, capture_output=True, text=True)
-    out = json.loads(done.stdout.strip().splitlines()[-1])
-    if not out["file"].startswith(path or str(ROOT)):
-        raise SystemExit(f"imported {out['file']}, expected a file under {path or ROOT}")
-    return out
+    return run_child(CHILD, path, r, c, d)
 
 
 def main() -> None:
