@@ -282,25 +282,37 @@ def _remove_level(graph: nx.DiGraph, front: list[State], new: list[State]) -> No
 def _check_level(exp: Exploration, k: int, front: list[State], new: list[State],
                  budget: float | None, start: float) -> str | None:
     """Record in exp.hits, for each property still without one, its first violation at depth
-    k (step claims on the edges out of `front`, then state claims on `new`, the order of
-    first_violation); the reason when the time budget ran out first, else None."""
+    k (_level_hit); the reason when the time budget ran out first, else None."""
+    def late() -> bool:
+        return budget is not None and time.monotonic() - start > budget
     for name in [n for n, hit in exp.hits.items() if hit is None]:
-        for u in front:
-            if budget is not None and time.monotonic() - start > budget:
-                return f"time budget of {budget:.3g} s ran out"
-            hit = _step_hit(exp, name, u, k)
-            if hit:
-                exp.hits[name] = hit
-                break
-        if exp.hits[name] is not None:
-            continue
-        for v in new:
-            if budget is not None and time.monotonic() - start > budget:
-                return f"time budget of {budget:.3g} s ran out"
-            msg = exp.system.violation(name, "state", [v], [], 0)
-            if msg:
-                exp.hits[name] = Violation(k, msg, v)
-                break
+        hit = _level_hit(exp, name, k, front, new, late)
+        if hit == _LATE:
+            return f"time budget of {budget:.3g} s ran out"
+        exp.hits[name] = hit
+    return None
+
+
+_LATE = "late"
+
+
+def _level_hit(exp: Exploration, name: str, k: int, front: list[State], new: list[State],
+               late: Callable[[], bool] = lambda: False) -> "Violation | None | str":
+    """The first violation of `name` at depth k in BFS order: the step claims on the edges out
+    of `front` (level k − 1), then the state claims on `new` (level k); _LATE when `late()`
+    says the time is up before it is known."""
+    for u in front:
+        if late():
+            return _LATE
+        hit = _step_hit(exp, name, u, k)
+        if hit:
+            return hit
+    for v in new:
+        if late():
+            return _LATE
+        msg = exp.system.violation(name, "state", [v], [], 0)
+        if msg:
+            return Violation(k, msg, v)
     return None
 
 
@@ -387,15 +399,10 @@ def first_violation(exp: Exploration, name: str) -> Violation | None:
     for s, d in exp.graph.nodes(data="depth"):
         by_level.setdefault(d, []).append(s)
     for k in range(exp.reached + 1):
-        if k > 0:
-            for u in by_level.get(k - 1, []):
-                hit = _step_hit(exp, name, u, k)
-                if hit:
-                    return hit
-        for s in by_level.get(k, []):
-            msg = exp.system.violation(name, "state", [s], [], 0)
-            if msg:
-                return Violation(k, msg, s)
+        hit = _level_hit(exp, name, k, by_level.get(k - 1, []) if k > 0 else [],
+                         by_level.get(k, []))
+        if hit:
+            return hit
     return None
 
 
