@@ -32,8 +32,12 @@ from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.simulate import DEFAULT_MAX_STEPS, SCHEDULERS
 from promisecheck.proofs.bmc import SOLVERS
-from promisecheck.proofs.explicit import DEFAULT_MAX_STATES
+from promisecheck.proofs.explicit import DEFAULT_MAX_STATES, TIME_BASES
 from promisecheck.proofs.swarm import DEFAULT_K as SWARM_K
+
+RELATIVE_DEPTH = 100_000
+"""`check --engine bfs --time relative`'s default depth: levels until the canonical states
+close (the state limit and the budget stop it before)."""
 from promisecheck.proofs.swarm import DEFAULT_STARTS as SWARM_STARTS
 
 EXIT_OK, EXIT_VIOLATED, EXIT_UNKNOWN, EXIT_INPUT = 0, 1, 2, 3
@@ -419,12 +423,15 @@ def _check_engine_options(args: argparse.Namespace) -> None:
         _refuse_unless(args.missions is None or args.liveness == "swarm",
                        "--missions applies to --engine swarm or --liveness swarm only")
     if args.depth is None:
-        args.depth = SWARM_K if args.engine == "swarm" else 30
+        args.depth = (SWARM_K if args.engine == "swarm"
+                      else RELATIVE_DEPTH if args.time_base == "relative" else 30)
     if args.engine != "bfs":
         _refuse_unless(args.max_states is None,
                        f"--max-states applies to --engine bfs only ({args.engine} stores no states)")
         _refuse_unless(args.reduction == "none",
                        f"--reduction applies to --engine bfs only, not {args.engine}")
+        _refuse_unless(args.time_base == "absolute",
+                       f"--time applies to --engine bfs only, not {args.engine}")
     _refuse_unless(not args.horizon or args.engine in ("kind", "pdr"),
                    f"--horizon applies to --engine kind or pdr only, not {args.engine}")
     if args.engine not in ("kind", "pdr", "auto"):
@@ -461,7 +468,8 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
                   flush=True)
         limit = DEFAULT_MAX_STATES if args.max_states is None else args.max_states
         found = check_explicit(scn, props, args.depth, budget=args.budget, progress=states,
-                               max_states=limit, reduction=args.reduction)
+                               max_states=limit, reduction=args.reduction,
+                               time_base=args.time_base)
         return {v.property: v for v in found}
     if args.engine == "swarm":
         return _run_swarm(args, scn, props)
@@ -769,6 +777,12 @@ def _check_parser(sub) -> None:
                    help="bfs only: sleep: partial-order reduction by sleep sets (proofs/por.py): "
                         "the same states and verdicts at the same depths from fewer transitions; "
                         "safety properties only")
+    p.add_argument("--time", choices=TIME_BASES, default="absolute", dest="time_base",
+                   help="bfs only: relative: tell states apart by their times relative to now "
+                        "(proofs/timeshift.py), so that a search whose clock grows can still "
+                        "close and prove (certified up to the encoding's horizon); violations "
+                        "are rebuilt and replayed; anything else is unknown. Default depth "
+                        f"{RELATIVE_DEPTH} levels")
     p.add_argument("--missions", type=_integer(1), default=None,
                    help="--engine swarm or --liveness swarm: stop after this many simulated "
                         "missions (default: until the budget runs out)")

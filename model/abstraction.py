@@ -15,10 +15,12 @@ they are.
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Callable
 
+from promisecheck.model.errors import PromisecheckError
 from promisecheck.model.executive import goal_ref
 from promisecheck.model.scenario import Scenario
-from promisecheck.model.state import AgentState, Goal, GoalRef, State, Step
+from promisecheck.model.state import AgentState, Goal, GoalRef, Promise, State, Step
 
 NO_TIME = None
 """A time the executive holds as -1 ("none")."""
@@ -89,4 +91,75 @@ def concrete_step(s: State, step: Step) -> Step:
     return replace(step, choice=(("to", s.now + int(step.arg("to"))),))
 
 
-__all__ = ["abstract_state", "abstract_step", "concrete_step", "time_cap", "NO_TIME"]
+# ---------------------------------------------------------------- the same, executable
+MAX_OLD = 64
+"""How many distinct old times a shifted state may hold (they go below base − window)."""
+
+
+def _goal_times(g: Goal) -> list[int]:
+    return [g.formulated_at, g.dispatched_at, g.promised_from, g.ends_at, g.waiting_since,
+            g.asked_at] + [r.formulated_at for r in g.from_goals]
+
+
+def times_of(s: State) -> set[int]:
+    """Every time the state stores (now included), without the "no time" value −1."""
+    out = {s.now} | {due for due, _, _ in s.timers}
+    for ag in s.agents:
+        out |= {ag.cycle_start, ag.burst_at}
+        for p in ag.orphans:
+            out |= {p.goal.formulated_at, p.valid_at}
+        if ag.goal is not None:
+            out |= set(_goal_times(ag.goal))
+    out.discard(-1)
+    return out
+
+
+def shifted_state(s: State, window: int, base: int) -> State:
+    """`abstract_state`'s idea as a state the executive can run on (proofs/timeshift.py): every
+    time shifted so that now is `base`; a time within `window` seconds of now keeps its exact
+    distance, the older ones only their order (the newest old time goes to base − window − 1,
+    the next to one below, …), so unlike `abstract_state` no two old times become equal.
+    `base` must exceed window + MAX_OLD so that every time stays at least 0."""
+    times = times_of(s)
+    if any(t < -1 for t in times):
+        raise PromisecheckError(f"a state with a negative time cannot be shifted: {sorted(times)}")
+    old = sorted((t for t in times if s.now - t > window), reverse=True)
+    if len(old) > MAX_OLD:
+        raise PromisecheckError(f"{len(old)} distinct times older than {window} s in one "
+                                f"state (at most {MAX_OLD} are kept apart)")
+    where = {t: base - window - 1 - rank for rank, t in enumerate(old)}
+
+    def f(t: int) -> int:
+        if t == -1:
+            return -1
+        return where.get(t, base + (t - s.now))
+    if all(f(t) == t for t in times):
+        return s
+    return mapped_times(s, f)
+
+
+def mapped_times(s: State, f: Callable[[int], int]) -> State:
+    """`s` with every time t it stores replaced by f(t) (−1 included: f decides)."""
+    def ref(r: GoalRef) -> GoalRef:
+        return replace(r, formulated_at=f(r.formulated_at))
+
+    def promise(p: Promise) -> Promise:
+        return replace(p, goal=ref(p.goal), valid_at=f(p.valid_at))
+
+    def goal(g: Goal | None) -> Goal | None:
+        if g is None:
+            return None
+        return replace(g, formulated_at=f(g.formulated_at), dispatched_at=f(g.dispatched_at),
+                       promised_from=f(g.promised_from), ends_at=f(g.ends_at),
+                       waiting_since=f(g.waiting_since), asked_at=f(g.asked_at),
+                       from_goals=frozenset(ref(r) for r in g.from_goals))
+
+    def agent(ag: AgentState) -> AgentState:
+        return replace(ag, cycle_start=f(ag.cycle_start), burst_at=f(ag.burst_at),
+                       goal=goal(ag.goal), orphans=frozenset(promise(p) for p in ag.orphans))
+    return replace(s, now=f(s.now), agents=tuple(agent(ag) for ag in s.agents),
+                   timers=frozenset((f(d), x, v) for d, x, v in s.timers))
+
+
+__all__ = ["abstract_state", "abstract_step", "concrete_step", "time_cap", "NO_TIME",
+           "shifted_state", "mapped_times", "times_of", "MAX_OLD"]

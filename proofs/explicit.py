@@ -64,6 +64,9 @@ EXHAUSTED = "exhausted"
 DECIDED = "every property decided"
 """Exploration status: every property it was asked to check was violated by level `reached`,
 so the search stopped there."""
+TIME_BASES = ("absolute", "relative")
+"""How the explicit search tells states apart: by their times, or by their times relative to
+now (proofs/timeshift.py)."""
 STATE_LIMIT = "unknown: state limit"
 TIME_BUDGET = "unknown: time budget"
 STOPPED_BY_INTERRUPT = "unknown: interrupted"
@@ -348,10 +351,25 @@ def check_explicit(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, dept
                    max_states: int = DEFAULT_MAX_STATES, budget: float | None = None,
                    progress: Callable[[BfsProgress], None] | None = None,
                    certify_max_states: int = CERTIFY_MAX_STATES,
-                   reduction: str = "none") -> list[Verdict]:
+                   reduction: str = "none", time_base: str = "absolute") -> list[Verdict]:
     """Check each property on every state and transition within `depth` steps (BMC's depth):
     one Verdict per property, in the order given.  `reduction="sleep"`: sleep sets
-    (proofs/por.py), the same verdicts at the same depths from fewer transitions."""
+    (proofs/por.py), the same verdicts at the same depths from fewer transitions.
+
+    `time_base="relative"`: search the states with their times relative to now
+    (proofs/timeshift.py), which close where the concrete ones grow with the clock.  Its
+    violations are rebuilt on the executive and replayed, its proofs certified over every
+    state up to the encoding's horizon; what it leaves between (no violation within `depth`
+    levels, or a closed set the certificate refuses) rests on the abstraction alone, so it
+    is "unknown", never "no counterexample up to depth"."""
+    if time_base not in TIME_BASES:
+        raise InputError(f"unknown time base {time_base!r}; expected one of "
+                         f"{', '.join(TIME_BASES)}", source="check_explicit")
+    if time_base == "relative":
+        from promisecheck.proofs.timeshift import RelativeTimeSystem
+        return check_explicit_system(RelativeTimeSystem(scn), properties, depth,
+                                     max_states=max_states, budget=budget, progress=progress,
+                                     certify_max_states=certify_max_states, reduction=reduction)
     return check_explicit_system(ScenarioSystem(scn, horizon_for_depth(scn, depth)), properties,
                                  depth, max_states=max_states,
                                  budget=budget, progress=progress,
@@ -432,27 +450,39 @@ def _violated(exp: Exploration, name: str, hit: Violation) -> Verdict:
 
 
 def _not_violated(exp: Exploration, name: str, failed: str | None) -> Verdict:
-    """No violation within the explored levels; "proved" only with a certificate (failed is None)."""
+    """No violation within the explored levels; "proved" only with a certificate (failed is
+    None).  On an abstraction (a system with `abstraction`, proofs/timeshift.py) the search's
+    own "none within depth k" is not a bounded verdict about the executive: unknown."""
     if exp.status in (STATE_LIMIT, TIME_BUDGET, STOPPED_BY_INTERRUPT):
         return Verdict(name, UNKNOWN, exp.reached, exp.reason, seconds=exp.seconds)
-    if exp.status == EXHAUSTED:
-        if failed is None:
-            return Verdict(name, PROVED, exp.depth,
-                           f"{exp.reason}; closure and property confirmed by the encoding",
-                           seconds=exp.seconds)
-        return Verdict(name, HOLDS_TO_DEPTH, exp.depth, f"{exp.reason}, but not proved: {failed}",
-                       seconds=exp.seconds)
-    return Verdict(name, HOLDS_TO_DEPTH, exp.reached, seconds=exp.seconds)
+    if exp.status == EXHAUSTED and failed is None:
+        return Verdict(name, PROVED, exp.depth,
+                       f"{exp.reason}; closure and property confirmed by the encoding"
+                       + getattr(exp.system, "proof_scope", ""), seconds=exp.seconds)
+    depth = exp.depth if exp.status == EXHAUSTED else exp.reached
+    why = f"{exp.reason}, but not proved: {failed}" if exp.status == EXHAUSTED else ""
+    abstraction = getattr(exp.system, "abstraction", None)
+    if abstraction:
+        return Verdict(name, UNKNOWN, depth, f"{abstraction}: "
+                       + (why or f"no violation within {depth} levels")
+                       + "; not certified, so not a bounded verdict either", seconds=exp.seconds)
+    return Verdict(name, HOLDS_TO_DEPTH, depth, why, seconds=exp.seconds)
 
 
 # ============================================================================ certificate
 def certify_closed(exp: Exploration, names: tuple[str, ...],
                    max_states: int = CERTIFY_MAX_STATES) -> dict[str, str | None]:
     """Re-check "proved" on the z3 encoding, independently of the executive.  With
-    I(v) = ∨ over the visited states s of (v = s), the certificate is that init ∧ ¬I(0) and
-    I(0) ∧ T(0) ∧ ¬I(1) are unsat (I holds initially and is closed under the transition
-    relation), and, per property, I(0) ∧ bad_state(0) and I(0) ∧ T(0) ∧ bad_step(0) are unsat.
-    Per property: None when all its queries are unsat, otherwise why not."""
+    I(v) = ∨ over the visited states s of (v = s) (`system.state_is`), the certificate is that
+    init ∧ ¬I(0) and I(0) ∧ T(0) ∧ ¬I(1) are unsat (I holds initially and is closed under the
+    transition relation), and, per property, I(0) ∧ bad_state(0) and I(0) ∧ T(0) ∧ bad_step(0)
+    are unsat.  Per property: None when all its queries are unsat, otherwise why not.
+
+    The second and the last two are asked one visited state u at a time (each is the
+    disjunction of these): (u = s) ∧ T(0) ∧ ¬S(1), where S is the disjunction of u's
+    successors in the graph — which implies the same query with ¬I(1) — and only when z3 does
+    not refute that, with the whole ¬I(1).  The graph only chooses the order of the questions;
+    every answer is z3's."""
     n = exp.graph.number_of_nodes()
     if n > max_states:
         return dict.fromkeys(names, f"{n} states are too many to certify (limit {max_states})")
@@ -460,22 +490,41 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
     if not hasattr(system, "state_is"):
         return dict.fromkeys(names, "the system has no symbolic side to certify it")
     try:
-        inv0 = z3.Or([system.state_is(0, s) for s in exp.graph.nodes])
         init, trans = system.init(), system.trans(0)
+        member = {s: system.state_is(0, s) for s in exp.graph.nodes}
+        after = {s: system.state_is(1, s) for s in exp.graph.nodes}
     except Unsupported as exc:
         return dict.fromkeys(names, f"the encoding does not cover this scenario ({exc})")
-    inv1 = z3.Or([system.state_is(1, s) for s in exp.graph.nodes])
-    states, steps = z3.Solver(), z3.Solver()
-    closed = _refuted("init ⇒ I", states, z3.And(init, z3.Not(inv0)))
-    states.add(inv0)
-    steps.add(inv0, trans)
-    closed = closed or _refuted("I ∧ T ⇒ I′", steps, z3.Not(inv1))
-    out: dict[str, str | None] = {}
-    for name in names:
-        out[name] = (closed
-                     or _refuted("I ⇒ P (state claims)", states, bad_or_false(system, name, "state", 0))
-                     or _refuted("I ∧ T ⇒ P (step claims)", steps, bad_or_false(system, name, "step", 0)))
+    closed = _refuted("init ⇒ I", _solver(), z3.And(init, z3.Not(z3.Or(list(member.values())))))
+    if closed:
+        return dict.fromkeys(names, closed)
+    bad_states = {name: bad_or_false(system, name, "state", 0) for name in names}
+    bad_steps = {name: bad_or_false(system, name, "step", 0) for name in names}
+    out: dict[str, str | None] = dict.fromkeys(names)
+    whole: list[z3.BoolRef] = []
+    for u, here in member.items():
+        succ = [after[v] for v in exp.graph.successors(u)]
+        if _refuted("", _solver(here, trans), z3.Not(z3.Or(succ)) if succ else z3.BoolVal(True)):
+            whole = whole or [z3.Not(z3.Or(list(after.values())))]
+            closed = _refuted("I ∧ T ⇒ I′", _solver(here, trans), whole[0])
+            if closed:
+                return dict.fromkeys(names, f"{closed}, from a state at depth "
+                                     f"{exp.graph.nodes[u].get('depth')}")
+        for label, bads, context in (("I ⇒ P (state claims)", bad_states, (here,)),
+                                     ("I ∧ T ⇒ P (step claims)", bad_steps, (here, trans))):
+            open_ = [name for name in names if out[name] is None]
+            if open_ and _refuted("", _solver(*context), z3.Or([bads[n] for n in open_])):
+                for name in open_:
+                    out[name] = _refuted(label, _solver(*context), bads[name])
     return out
+
+
+def _solver(*assertions: z3.BoolRef) -> z3.Solver:
+    """A fresh QF_BV solver (one per question: z3 preprocesses a near-constant state far
+    better than an incremental solver does; measured 4 × on bug-lock-kept-on-failure)."""
+    solver = z3.SolverFor("QF_BV")
+    solver.add(*assertions)
+    return solver
 
 
 def _refuted(label: str, solver: z3.Solver, query: z3.BoolRef) -> str | None:
