@@ -70,6 +70,12 @@ class RelativeTimeSystem:
 
     def violation(self, name: str, kind: str, states: Sequence[Any], steps: Sequence[Any],
                   i: int) -> str | None:
+        """A step claim compares the times of both ends (a promise's valid-at passed between
+        now and now′), so it is judged on the step's concrete end in the frame of its start,
+        not on the successor's shifted state, whose times count from its own now."""
+        if kind == "step":
+            states = list(states)
+            states[i + 1] = self.concrete.apply(states[i], steps[i])
         return self.concrete.violation(name, kind, states, steps, i)
 
     def confirm(self, name: str, kind: str, steps: Sequence[Any], states: Sequence[Any]

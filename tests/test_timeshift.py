@@ -86,6 +86,18 @@ def test_livelocked_entry_closes_and_is_proved_through_the_certificate() -> None
     assert bug.depth == len(bug.trace.steps)
 
 
+def test_step_claims_are_judged_in_the_frame_of_the_steps_start() -> None:
+    """A promise's valid-at passing between now and now′ reads both ends of the step; on the
+    successor's own shifted state it would never fire (the certificate refused the proof
+    that came of it, which is how this was found).  Same violation, same depth, as the
+    absolute search."""
+    scn = _scn("bug-no-timeout-promiser-fails")
+    absolute = check_explicit(scn, ("promises_kept",), 20)[0]
+    relative = check_explicit(scn, ("promises_kept",), 10_000, time_base="relative")[0]
+    assert absolute.status == relative.status == VIOLATED, relative.describe()
+    assert relative.depth == absolute.depth and relative.trace.steps == absolute.trace.steps
+
+
 def test_a_window_too_small_is_refused_by_the_certificate() -> None:
     """The abstraction is not trusted: with 3 s instead of the scenario's cap the shifted
     states close too, but the closure is not inductive on the encoding."""
