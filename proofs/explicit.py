@@ -44,6 +44,7 @@ from promisecheck.encodings.transition import Encoding
 from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State, Step
+from promisecheck.proofs.certificate import Condition, yices_check_condition
 from promisecheck.proofs.por import REDUCTIONS, require_independence, sleep_level
 from promisecheck.proofs.system import ExplicitSystem, ScenarioSystem, bad_or_false
 from promisecheck.proofs.verdict import (
@@ -457,7 +458,8 @@ def _not_violated(exp: Exploration, name: str, failed: str | None) -> Verdict:
         return Verdict(name, UNKNOWN, exp.reached, exp.reason, seconds=exp.seconds)
     if exp.status == EXHAUSTED and failed is None:
         return Verdict(name, PROVED, exp.depth,
-                       f"{exp.reason}; closure and property confirmed by the encoding"
+                       f"{exp.reason}; closure and property confirmed on the encoding by z3 "
+                       "and yices"
                        + getattr(exp.system, "proof_scope", ""), seconds=exp.seconds)
     depth = exp.depth if exp.status == EXHAUSTED else exp.reached
     why = f"{exp.reason}, but not proved: {failed}" if exp.status == EXHAUSTED else ""
@@ -516,7 +518,39 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
             if open_ and _refuted("", _solver(*context), z3.Or([bads[n] for n in open_])):
                 for name in open_:
                     out[name] = _refuted(label, _solver(*context), bads[name])
+    held = [name for name in names if out[name] is None]
+    if held:
+        second = _yices_closed(exp, member, after, init, trans, whole,
+                               z3.Or([bad_states[n] for n in held]),
+                               z3.Or([bad_steps[n] for n in held]))
+        if second:
+            out.update(dict.fromkeys(held, second))
     return out
+
+
+def _yices_closed(exp: Exploration, member: dict, after: dict, init: z3.BoolRef,
+                  trans: z3.BoolRef, whole: list[z3.BoolRef], bad_state: z3.BoolRef,
+                  bad_step: z3.BoolRef) -> str | None:
+    """The same certificate, asked of the second solver (Yices 2, proofs/certificate.py) as
+    verification conditions with one goal per visited state u — u ⇒ one of its successors
+    (or, where z3 needed it, one of all states) next, u ⇒ no bad state, u ∧ T ⇒ no bad step
+    — each condition in one incremental run.  None when Yices answers unsat throughout."""
+    inv1 = z3.Or(list(after.values()))
+    nxt = {u: z3.Or([after[v] for v in exp.graph.successors(u)] or [z3.BoolVal(False)])
+           for u in member}
+    conds = [Condition("init ⇒ I", (init,), (z3.Or(list(member.values())),)),
+             Condition("I ∧ T ⇒ I′", (trans,),
+                       tuple(z3.Implies(here, z3.Or(nxt[u], inv1) if whole else nxt[u])
+                             for u, here in member.items())),
+             Condition("I ⇒ P (state claims)", (), tuple(z3.Implies(here, z3.Not(bad_state))
+                                                        for here in member.values())),
+             Condition("I ∧ T ⇒ P (step claims)", (trans,),
+                       tuple(z3.Implies(here, z3.Not(bad_step)) for here in member.values()))]
+    for cond in conds:
+        answer = yices_check_condition(cond, None)
+        if answer != "unsat":
+            return f"{cond.label} is not confirmed by the second solver, yices ({answer})"
+    return None
 
 
 def _solver(*assertions: z3.BoolRef) -> z3.Solver:

@@ -1,8 +1,10 @@
 """`--engine auto`: a bounded search and a prover side by side, in separate processes.
 
 The bounded process runs the explicit breadth-first search first (proofs/explicit.py, at most
-BFS_MAX_STATES states and BFS_SHARE of the budget) and then BMC for the properties the search
-left undecided: on Xenonite the search reaches far deeper per second (depth 50 against BMC's 6
+BFS_MAX_STATES states and BFS_SHARE of the budget), then the same search with times relative
+to now for what it did not decide (proofs/timeshift.py, small scenarios: it proves where the
+clock makes the first one endless), and then BMC for the properties the first search left
+undecided: on Xenonite the search reaches far deeper per second (depth 50 against BMC's 6
 in 60 s on 2 × 2, 6 against 3 on 3 × 5; docs/results.md), BMC stays for scenarios whose levels
 outgrow the state limit.  Per property the first definitive answer wins: *violated* (the
 search's or BMC's trace, replayed on the executive in that process), or *proved* (the prover's
@@ -52,6 +54,14 @@ BFS_MAX_STATES = 100_000
 Xenonite 2 × 2) and leaves the rest to BMC."""
 BFS_SHARE = 0.5
 """With a budget: the share of it the explicit search may use before BMC gets the rest."""
+RELATIVE_MAX_STATES = 5_000
+"""Then, for what the search left open, the search with times relative to now
+(proofs/timeshift.py) stops past this many states: the catalogue's entries close within 500
+(docs/results.md), Xenonite 2 × 2 only at about 140,000, more than its certificate can
+handle; only its proved and violated verdicts are used."""
+RELATIVE_SHARE = 0.25
+"""With a budget: the share of it that search may use (only if the first search left time)."""
+RELATIVE_DEPTH = 100_000
 
 
 def _bmc_job(scn: Scenario, props: tuple[str, ...], depth: int, budget: float | None,
@@ -65,6 +75,13 @@ def _bmc_job(scn: Scenario, props: tuple[str, ...], depth: int, budget: float | 
         max_states=BFS_MAX_STATES)}
     for name, v in searched.items():
         out.put(("bfs", name, v, None))
+    open_ = tuple(n for n in props if searched[n].status not in (PROVED, VIOLATED))
+    if open_ and (budget is None or time.monotonic() - start < budget * BFS_SHARE):
+        share = None if budget is None else budget * RELATIVE_SHARE
+        for v in check_explicit(scn, open_, RELATIVE_DEPTH, budget=share,
+                                max_states=RELATIVE_MAX_STATES, time_base="relative"):
+            if v.status in (PROVED, VIOLATED):
+                out.put(("bfs-relative", v.property, v, None))
     rest = tuple(n for n in props if searched[n].status == UNKNOWN)
     left = None if budget is None else budget - (time.monotonic() - start)
     if rest and (left is None or left > 1.0):
@@ -140,8 +157,9 @@ def portfolio(scn: Scenario, props: tuple[str, ...], depth: int, budget: float |
 
 def _with_certificate(scn: Scenario, v: Verdict, text, engine: str = "pdr") -> Verdict:
     """A prover's proved verdict with its certificate parsed back; without one it is not
-    proved.  The search's proved verdict (engine "bfs") was confirmed in its own process."""
-    if v.status != PROVED or engine == "bfs":
+    proved.  The searches' proved verdicts (engines "bfs", "bfs-relative") were confirmed by
+    the encoding in their own process."""
+    if v.status != PROVED or engine in ("bfs", "bfs-relative"):
         return v
     if text is None:
         return replace(v, status=UNKNOWN, reason=f"proved without a certificate: {v.reason}")

@@ -38,11 +38,11 @@ from typing import Any, Callable, Sequence
 
 import z3
 
-from promisecheck.encodings.layout import encode_state
+from promisecheck.encodings.layout import MONITOR_PREFIX, encode_state
 from promisecheck.model.abstraction import MAX_OLD, mapped_times, shifted_state, time_cap
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State
-from promisecheck.proofs.system import HorizonSystem, ScenarioSystem
+from promisecheck.proofs.system import HorizonSystem, ScenarioSystem, without_achieved
 from promisecheck.proofs.verdict import Counterexample
 
 
@@ -54,11 +54,16 @@ class RelativeTimeSystem:
         self.scn = scn
         self.window = time_cap(scn)
         self.base = self.window + MAX_OLD + 1
+        self.monitors = monitors
         self.concrete = ScenarioSystem(scn, monitors=monitors)
         self.symbolic = HorizonSystem(scn, horizon, monitors=monitors)
         self._members: dict[int, dict] = {}
 
     def canon(self, s: State) -> State:
+        """The shifted state; without the monitors (the cone of influence of properties that
+        do not read promises_achieved's history), also without that history."""
+        if not self.monitors:
+            s = without_achieved(s)
         return shifted_state(s, self.window, self.base)
 
     # ---------------------------------------------------------------- explicit
@@ -160,7 +165,8 @@ class RelativeTimeSystem:
         out: list[z3.BoolRef] = [z3.ULE(now, z3.BitVecVal(self.horizon, width))]
         old: list[tuple[int, z3.ExprRef]] = []
         for name, var in variables.items():
-            if name == "now" or name not in at:
+            if name == "now" or name not in at or (not self.monitors
+                                                   and name.startswith(MONITOR_PREFIX)):
                 continue
             value = at[name]
             if later[name] == value:

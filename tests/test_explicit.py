@@ -9,6 +9,7 @@ import time
 from dataclasses import replace
 
 import pytest
+import z3
 
 from promisecheck.model.scenario import Scenario, compile_scenario
 from promisecheck.model.state import Step
@@ -311,6 +312,24 @@ def test_certificate_refuses_a_state_set_that_is_not_closed() -> None:
     assert why is not None and "I ∧ T ⇒ I′" in why, why
     v = verdicts_of(exp, ("deadlock_freedom",))[0]
     assert v.status == HOLDS_TO_DEPTH and "not proved" in v.reason, v.describe()
+
+
+def test_second_solver_refuses_a_state_set_that_is_not_closed() -> None:
+    """Yices is asked the same conditions on its own (not only when z3 agreed)."""
+    from promisecheck.proofs.explicit import _yices_closed
+    exp = explore(_scn("scenario1"), 40)
+    system = exp.system
+    init, trans = system.init(), system.trans(0)
+
+    def ask():
+        member = {s: system.state_is(0, s) for s in exp.graph.nodes}
+        after = {s: system.state_is(1, s) for s in exp.graph.nodes}
+        return _yices_closed(exp, member, after, init, trans, [], z3.BoolVal(False),
+                             z3.BoolVal(False))
+    assert ask() is None
+    exp.graph.remove_node(exp.level(exp.diameter)[0])
+    why = ask()
+    assert why is not None and "I ∧ T ⇒ I′" in why and "yices (sat)" in why, why
 
 
 def test_certificate_refuses_a_state_set_without_the_initial_state() -> None:
