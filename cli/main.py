@@ -464,6 +464,10 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
         from promisecheck.proofs.explicit import check_explicit
 
         def states(pr) -> None:
+            if hasattr(pr, "done"):     # CertifyProgress
+                print(f"certifying ({pr.solver}) {pr.done}/{pr.states} states  {pr.seconds:7.1f} s",
+                      file=sys.stderr, flush=True)
+                return
             print(f"depth {pr.depth:>3}  {pr.seconds:7.1f} s  {pr.states} states", file=sys.stderr,
                   flush=True)
         limit = DEFAULT_MAX_STATES if args.max_states is None else args.max_states

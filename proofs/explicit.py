@@ -88,6 +88,19 @@ class BfsProgress:
     seconds: float
 
 
+@dataclass(frozen=True)
+class CertifyProgress:
+    """While a closed state set is certified (every CERTIFY_REPORT_S): states done of all,
+    seconds since the certificate started."""
+    done: int
+    states: int
+    seconds: float
+    solver: str = "z3"
+
+
+CERTIFY_REPORT_S = 5.0
+
+
 @dataclass
 class Exploration:
     """The result of `explore`.
@@ -350,7 +363,7 @@ class Violation:
 
 def check_explicit(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, depth: int = 20, *,
                    max_states: int = DEFAULT_MAX_STATES, budget: float | None = None,
-                   progress: Callable[[BfsProgress], None] | None = None,
+                   progress: Callable[[BfsProgress | CertifyProgress], None] | None = None,
                    certify_max_states: int = CERTIFY_MAX_STATES,
                    reduction: str = "none", time_base: str = "absolute") -> list[Verdict]:
     """Check each property on every state and transition within `depth` steps (BMC's depth):
@@ -379,7 +392,7 @@ def check_explicit(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, dept
 
 def check_explicit_system(system: ExplicitSystem, properties: tuple[str, ...], depth: int = 20,
                           *, max_states: int = DEFAULT_MAX_STATES, budget: float | None = None,
-                          progress: Callable[[BfsProgress], None] | None = None,
+                          progress: Callable[[BfsProgress | CertifyProgress], None] | None = None,
                           certify_max_states: int = CERTIFY_MAX_STATES,
                           reduction: str = "none") -> list[Verdict]:
     """`check_explicit` on any explicit system; "proved" needs a system that is symbolic too
@@ -388,21 +401,22 @@ def check_explicit_system(system: ExplicitSystem, properties: tuple[str, ...], d
     exp = explore_system(system, depth, max_states=max_states, budget=budget, progress=progress,
                          reduction=reduction, properties=properties)
     try:
-        return verdicts_of(exp, properties, certify_max_states)
+        return verdicts_of(exp, properties, certify_max_states, progress)
     except KeyboardInterrupt:
         return [Verdict(name, UNKNOWN, exp.reached, INTERRUPTED, seconds=exp.seconds)
                 for name in properties]
 
 
 def verdicts_of(exp: Exploration, properties: tuple[str, ...] = PROPERTIES,
-                certify_max_states: int = CERTIFY_MAX_STATES) -> list[Verdict]:
+                certify_max_states: int = CERTIFY_MAX_STATES,
+                progress: Callable[[CertifyProgress], None] | None = None) -> list[Verdict]:
     """The verdicts an exploration supports: violated (minimal depth, replayed trace), proved
     (exhausted and certified), no counterexample up to its depth, or unknown (it stopped early)."""
     hits = {name: exp.hits[name] if name in exp.hits else first_violation(exp, name)
             for name in properties}
     held = tuple(name for name, hit in hits.items() if hit is None)
     try:
-        certified = (certify_closed(exp, held, certify_max_states)
+        certified = (certify_closed(exp, held, certify_max_states, progress)
                      if exp.status == EXHAUSTED and held else {})
     except KeyboardInterrupt:
         exp.status, exp.reason = STOPPED_BY_INTERRUPT, f"{INTERRUPTED} while certifying"
@@ -473,7 +487,9 @@ def _not_violated(exp: Exploration, name: str, failed: str | None) -> Verdict:
 
 # ============================================================================ certificate
 def certify_closed(exp: Exploration, names: tuple[str, ...],
-                   max_states: int = CERTIFY_MAX_STATES) -> dict[str, str | None]:
+                   max_states: int = CERTIFY_MAX_STATES,
+                   progress: Callable[[CertifyProgress], None] | None = None
+                   ) -> dict[str, str | None]:
     """Re-check "proved" on the z3 encoding, independently of the executive.  With
     I(v) = ∨ over the visited states s of (v = s) (`system.state_is`), the certificate is that
     init ∧ ¬I(0) and I(0) ∧ T(0) ∧ ¬I(1) are unsat (I holds initially and is closed under the
@@ -504,7 +520,11 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
     bad_steps = {name: bad_or_false(system, name, "step", 0) for name in names}
     out: dict[str, str | None] = dict.fromkeys(names)
     whole: list[z3.BoolRef] = []
-    for u, here in member.items():
+    start = last = time.monotonic()
+    for done, (u, here) in enumerate(member.items()):
+        if progress and time.monotonic() - last > CERTIFY_REPORT_S:
+            last = time.monotonic()
+            progress(CertifyProgress(done, n, last - start))
         succ = [after[v] for v in exp.graph.successors(u)]
         if _refuted("", _solver(here, trans), z3.Not(z3.Or(succ)) if succ else z3.BoolVal(True)):
             whole = whole or [z3.Not(z3.Or(list(after.values())))]
@@ -520,6 +540,8 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
                     out[name] = _refuted(label, _solver(*context), bads[name])
     held = [name for name in names if out[name] is None]
     if held:
+        if progress:
+            progress(CertifyProgress(n, n, time.monotonic() - start, "yices"))
         second = _yices_closed(exp, member, after, init, trans, whole,
                                z3.Or([bad_states[n] for n in held]),
                                z3.Or([bad_steps[n] for n in held]))

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from promisecheck.model.scenario import Scenario, compile_scenario
+from promisecheck.proofs.explicit import check_explicit
 from promisecheck.proofs.unbounded import prove
 from promisecheck.scenarios.catalogue import entry
 from promisecheck.scenarios.xenonite import xenonite
@@ -37,6 +38,13 @@ def _cases(tier: str) -> list:
 
 @pytest.mark.parametrize("e", _cases("fast") + _cases("slow"))
 def test_the_manifest_verdict_still_holds(e):
+    if e["engine"] == "bfs-relative":   # the explicit search, times relative to now
+        v = check_explicit(_scenario(e), (e["property"],), 100_000, budget=e.get("budget", 240),
+                           certify_max_states=20_000, time_base="relative")[0]
+        assert v.status == e["expected"], (e, v.describe())
+        if v.status == "proved":
+            assert "by z3 and yices" in v.reason, v.reason
+        return
     v = prove(_scenario(e), (e["property"],), e["engine"], budget=e.get("budget", 240),
               horizon=e.get("horizon", False))[e["property"]]
     assert v.status == e["expected"], (e, v.describe())
