@@ -398,6 +398,10 @@ def _write_certificates(args: argparse.Namespace, scn: Scenario, verdicts: dict)
             path = Path(args.certificates) / f"{name}.cert.json"
             out[name] = str(write_certificate(path, v.certificate, ScenarioSystem(scn),
                                               _scenario_args(args)))
+        elif str(v.status) == "proved":
+            print(f"no certificate file for {name}: proved by the explicit search, whose "
+                  "certificate is its closed state set, re-checked on the encoding by z3 and "
+                  "yices in this run and not stored", file=sys.stderr, flush=True)
     return out
 
 
