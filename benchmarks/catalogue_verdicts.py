@@ -29,6 +29,9 @@ def main() -> None:
     ap.add_argument("--bfs-budget", type=float, default=60.0)
     ap.add_argument("--kind-budget", type=float, default=30.0)
     ap.add_argument("--relative-budget", type=float, default=120.0)
+    ap.add_argument("--relative-certify", type=int, default=5_000,
+                    help="certify closed sets of shifted states up to this many (z3 takes "
+                         "0.05-0.4 s per state)")
     ap.add_argument("--only", nargs="+", default=None, help="these entries only")
     args = ap.parse_args()
     final: Counter = Counter()
@@ -47,7 +50,8 @@ def main() -> None:
         if open_:
             t = time.monotonic()
             for v in check_explicit(scn, open_, 100_000, budget=args.relative_budget,
-                                    certify_max_states=50_000, time_base="relative"):
+                                    certify_max_states=args.relative_certify,
+                                    time_base="relative"):
                 verdict[v.property] = v.status.value
                 lines[v.property] += f"; relative: {v.status.value}"
             print(f"# {e.name}: relative {time.monotonic() - t:.1f} s for {len(open_)}",

@@ -496,11 +496,12 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
     transition relation), and, per property, I(0) ∧ bad_state(0) and I(0) ∧ T(0) ∧ bad_step(0)
     are unsat.  Per property: None when all its queries are unsat, otherwise why not.
 
-    The second and the last two are asked one visited state u at a time (each is the
-    disjunction of these): (u = s) ∧ T(0) ∧ ¬S(1), where S is the disjunction of u's
-    successors in the graph — which implies the same query with ¬I(1) — and only when z3 does
-    not refute that, with the whole ¬I(1).  The graph only chooses the order of the questions;
-    every answer is z3's."""
+    Each is asked one visited state u at a time (the disjunction of these is the condition),
+    and the closure as (u = s) ∧ T(0) ∧ ¬S(1), where S is a set of visited states — u's
+    successors in the graph to start with.  That implies the query with ¬I(1).  Where z3 finds
+    a model, its next state is decoded; if it is a visited state too, it joins S and z3 is
+    asked again, else the set is not closed.  The graph only chooses the questions; every
+    answer is z3's, then Yices 2's (`_yices_closed`)."""
     n = exp.graph.number_of_nodes()
     if n > max_states:
         return dict.fromkeys(names, f"{n} states are too many to certify (limit {max_states})")
@@ -513,25 +514,26 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
         after = {s: system.state_is(1, s) for s in exp.graph.nodes}
     except Unsupported as exc:
         return dict.fromkeys(names, f"the encoding does not cover this scenario ({exc})")
-    closed = _refuted("init ⇒ I", _solver(), z3.And(init, z3.Not(z3.Or(list(member.values())))))
-    if closed:
-        return dict.fromkeys(names, closed)
+    start_is = member.get(exp.init, z3.BoolVal(False))
+    if _refuted("", _solver(init), z3.Not(start_is)):
+        start_is = z3.Or(list(member.values()))
+        closed = _refuted("init ⇒ I", _solver(init), z3.Not(start_is))
+        if closed:
+            return dict.fromkeys(names, closed)
     bad_states = {name: bad_or_false(system, name, "state", 0) for name in names}
     bad_steps = {name: bad_or_false(system, name, "step", 0) for name in names}
     out: dict[str, str | None] = dict.fromkeys(names)
-    whole: list[z3.BoolRef] = []
+    nexts: dict = {}
     start = last = time.monotonic()
     for done, (u, here) in enumerate(member.items()):
         if progress and time.monotonic() - last > CERTIFY_REPORT_S:
             last = time.monotonic()
             progress(CertifyProgress(done, n, last - start))
-        succ = [after[v] for v in exp.graph.successors(u)]
-        if _refuted("", _solver(here, trans), z3.Not(z3.Or(succ)) if succ else z3.BoolVal(True)):
-            whole = whole or [z3.Not(z3.Or(list(after.values())))]
-            closed = _refuted("I ∧ T ⇒ I′", _solver(here, trans), whole[0])
-            if closed:
-                return dict.fromkeys(names, f"{closed}, from a state at depth "
-                                     f"{exp.graph.nodes[u].get('depth')}")
+        found = _closed_from(system, exp.graph, u, here, trans, after)
+        if isinstance(found, str):
+            return dict.fromkeys(names, f"I ∧ T ⇒ I′ is not confirmed by z3 ({found}), from "
+                                 f"a state at depth {exp.graph.nodes[u].get('depth')}")
+        nexts[u] = found
         for label, bads, context in (("I ⇒ P (state claims)", bad_states, (here,)),
                                      ("I ∧ T ⇒ P (step claims)", bad_steps, (here, trans))):
             open_ = [name for name in names if out[name] is None]
@@ -542,7 +544,7 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
     if held:
         if progress:
             progress(CertifyProgress(n, n, time.monotonic() - start, "yices"))
-        second = _yices_closed(exp, member, after, init, trans, whole,
+        second = _yices_closed(member, after, nexts, init, start_is, trans,
                                z3.Or([bad_states[n] for n in held]),
                                z3.Or([bad_steps[n] for n in held]))
         if second:
@@ -550,19 +552,45 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
     return out
 
 
-def _yices_closed(exp: Exploration, member: dict, after: dict, init: z3.BoolRef,
-                  trans: z3.BoolRef, whole: list[z3.BoolRef], bad_state: z3.BoolRef,
+EXTRA_SUCCESSORS = 50
+"""How many visited states beyond its graph successors z3's models may add to one state's
+closure query before the certificate gives up."""
+
+
+def _closed_from(system, graph: nx.DiGraph, u, here: z3.BoolRef, trans: z3.BoolRef,
+                 after: dict) -> list | str:
+    """The visited states T leads to from the class of u, as z3 confirms: u's graph
+    successors, plus those z3's models show (each decoded and found visited); or why not."""
+    allowed = list(graph.successors(u))
+    for _ in range(EXTRA_SUCCESSORS + 1):
+        solver = _solver(here, trans, z3.Not(z3.Or([after[v] for v in allowed]))
+                         if allowed else z3.BoolVal(True))
+        res = solver.check()
+        if res == z3.unsat:
+            return allowed
+        if res == z3.unknown:
+            if solver.reason_unknown() in INTERRUPT_REASONS:
+                raise KeyboardInterrupt
+            return f"unknown: {solver.reason_unknown()}"
+        decode = getattr(system, "visited_state", None)
+        nxt = decode(solver.model(), 1) if decode else None
+        if nxt is None or nxt not in after or nxt in allowed:
+            return "sat: a next state outside the visited set"
+        allowed.append(nxt)
+    return f"sat: more than {EXTRA_SUCCESSORS} next states beyond the graph's"
+
+
+def _yices_closed(member: dict, after: dict, nexts: dict, init: z3.BoolRef,
+                  start_is: z3.BoolRef, trans: z3.BoolRef, bad_state: z3.BoolRef,
                   bad_step: z3.BoolRef) -> str | None:
     """The same certificate, asked of the second solver (Yices 2, proofs/certificate.py) as
-    verification conditions with one goal per visited state u — u ⇒ one of its successors
-    (or, where z3 needed it, one of all states) next, u ⇒ no bad state, u ∧ T ⇒ no bad step
-    — each condition in one incremental run.  None when Yices answers unsat throughout."""
-    inv1 = z3.Or(list(after.values()))
-    nxt = {u: z3.Or([after[v] for v in exp.graph.successors(u)] or [z3.BoolVal(False)])
-           for u in member}
-    conds = [Condition("init ⇒ I", (init,), (z3.Or(list(member.values())),)),
+    verification conditions with one goal per visited state u — u ⇒ one of the states z3
+    confirmed next, u ⇒ no bad state, u ∧ T ⇒ no bad step — each condition in one
+    incremental run.  None when Yices answers unsat throughout."""
+    conds = [Condition("init ⇒ I", (init,), (start_is,)),
              Condition("I ∧ T ⇒ I′", (trans,),
-                       tuple(z3.Implies(here, z3.Or(nxt[u], inv1) if whole else nxt[u])
+                       tuple(z3.Implies(here, z3.Or([after[v] for v in nexts[u]]
+                                                    or [z3.BoolVal(False)]))
                              for u, here in member.items())),
              Condition("I ⇒ P (state claims)", (), tuple(z3.Implies(here, z3.Not(bad_state))
                                                         for here in member.values())),

@@ -140,6 +140,15 @@ class ScenarioSystem:
         """State i of the encoding is the executive state `s`."""
         return state_equals(self.enc.sv(i), encode_state(self.enc.lay, s))
 
+    def visited_state(self, model: z3.ModelRef, i: int) -> Any:
+        """State i of a model as the explicit search would store it (a key for its graph),
+        or None when it decodes to no executive state."""
+        try:
+            s = decode_state(self.enc.lay, model_values(self.enc.sv(i), model))
+        except (PromisecheckError, ValueError, KeyError, IndexError):
+            return None
+        return s if self.monitors else without_achieved(s)
+
     def counterexample(self, model: z3.ModelRef, name: str, kind: str, i: int
                        ) -> Counterexample | str:
         """Decode the model's steps and states, then confirm them on the executive."""

@@ -40,6 +40,7 @@ import z3
 
 from promisecheck.encodings.layout import MONITOR_PREFIX, encode_state
 from promisecheck.model.abstraction import MAX_OLD, mapped_times, shifted_state, time_cap
+from promisecheck.model.errors import PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State
 from promisecheck.proofs.system import HorizonSystem, ScenarioSystem, without_achieved
@@ -151,6 +152,14 @@ class RelativeTimeSystem:
 
     def bad(self, name: str, kind: str, i: int) -> z3.BoolRef | None:
         return self.symbolic.bad(name, kind, i)
+
+    def visited_state(self, model: z3.ModelRef, i: int) -> State | None:
+        """State i of a model, shifted (proofs/explicit.py's certificate looks it up)."""
+        s = self.symbolic.visited_state(model, i)
+        try:
+            return None if s is None else self.canon(s)
+        except PromisecheckError:
+            return None
 
     def state_is(self, i: int, c: State) -> z3.BoolRef:
         """State i of the encoding is in c's class: every variable that is not a time of c

@@ -324,8 +324,9 @@ def test_second_solver_refuses_a_state_set_that_is_not_closed() -> None:
     def ask():
         member = {s: system.state_is(0, s) for s in exp.graph.nodes}
         after = {s: system.state_is(1, s) for s in exp.graph.nodes}
-        return _yices_closed(exp, member, after, init, trans, [], z3.BoolVal(False),
-                             z3.BoolVal(False))
+        nexts = {u: list(exp.graph.successors(u)) for u in exp.graph.nodes}
+        return _yices_closed(member, after, nexts, init, member[exp.init], trans,
+                             z3.BoolVal(False), z3.BoolVal(False))
     assert ask() is None
     exp.graph.remove_node(exp.level(exp.diameter)[0])
     why = ask()
