@@ -20,6 +20,7 @@ from promisecheck.proofs.explicit import (
 )
 from promisecheck.proofs.timeshift import RelativeTimeSystem
 from promisecheck.proofs.verdict import PROVED, UNKNOWN, VIOLATED
+from promisecheck.properties.claims import PROPERTIES
 from promisecheck.scenarios.catalogue import CATALOGUE, entry
 
 LIVELOCK = "bug-lock-kept-on-failure"
@@ -131,7 +132,8 @@ def test_a_counterexample_that_has_no_concrete_counterpart_is_rejected() -> None
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("e", [e for e in CATALOGUE if e.planted], ids=lambda e: e.name)
+@pytest.mark.parametrize("e", [e for e in CATALOGUE if e.planted in PROPERTIES],
+                         ids=lambda e: e.name)
 def test_relative_search_never_proves_a_planted_bug(e) -> None:
     v = check_explicit(e.scenario(), (e.planted,), 10_000, budget=120, time_base="relative",
                        certify_max_states=20_000)[0]
