@@ -295,6 +295,9 @@ def cmd_check(args: argparse.Namespace) -> int:
     _refuse_unless(args.reduction == "none" or not any(p in LIVENESS_PROPERTIES for p in props),
                    "--reduction sleep is sound for the seven safety properties only; the "
                    f"liveness properties ({', '.join(LIVENESS_PROPERTIES)}) are searched in full")
+    _refuse_unless(args.time_base == "absolute" or not any(p in LIVENESS_PROPERTIES for p in props),
+                   "--time relative applies to the safety properties; the liveness search "
+                   "always compares times relative to now (model/abstraction.py)")
     _refuse_unless(args.liveness == "explicit" or any(p in LIVENESS_PROPERTIES for p in props),
                    "--liveness applies to the liveness properties only "
                    f"({', '.join(LIVENESS_PROPERTIES)})")

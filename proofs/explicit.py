@@ -479,6 +479,7 @@ def _not_violated(exp: Exploration, name: str, failed: str | None) -> Verdict:
     why = f"{exp.reason}, but not proved: {failed}" if exp.status == EXHAUSTED else ""
     abstraction = getattr(exp.system, "abstraction", None)
     if abstraction:
+        depth = exp.diameter if exp.status == EXHAUSTED else exp.reached   # levels it searched
         return Verdict(name, UNKNOWN, depth, f"{abstraction}: "
                        + (why or f"no violation within {depth} levels")
                        + "; not certified, so not a bounded verdict either", seconds=exp.seconds)

@@ -147,6 +147,9 @@ def test_cli_time_relative(capsys) -> None:
     assert out.count("proved") == 2, out
     assert main(["check", "scenario1", "--engine", "bmc", "--time", "relative"]) == 3
     assert "--time applies to --engine bfs only" in capsys.readouterr().err
+    assert main(["check", "scenario1", "--engine", "bfs", "--time", "relative",
+                 "--property", "waits_end"]) == 3
+    assert "applies to the safety properties" in capsys.readouterr().err
 
 
 @pytest.mark.slow
