@@ -102,3 +102,32 @@ def test_a_stale_source_edit_is_refused() -> None:
         edited(f"{EX}.is_promising", "return g.mode == Mode.NOWHERE", "return True")()
     fn = edited(f"{EX}.is_promising", "if scn.options.bug_promises_at_formulation:", "if True:")()
     assert fn(None, types.SimpleNamespace(mode=Mode.COMMITTED)) is True
+
+
+ENCODING_MUTANTS = [m for m in MUTANTS if m.target.startswith("promisecheck.encodings")
+                    and isinstance(m.space, tuple) and not m.space[0].startswith("latency")]
+"""The encoding's mutants on scenarios the relative search closes in seconds (the latency
+ones' scenarios take minutes each)."""
+
+
+def _relative_verdicts(key: str) -> dict[str, str]:
+    from promisecheck.proofs.explicit import check_explicit
+    from promisecheck.properties.claims import PROPERTIES
+    return {v.property: str(v.status) for v in check_explicit(
+        crosschecks.scenario(key), PROPERTIES, 100_000, budget=60, time_base="relative",
+        certify_max_states=5_000)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("m", ENCODING_MUTANTS, ids=lambda m: m.name)
+def test_relative_search_sees_an_encoding_mutant_and_never_proves_falsely(m: Mutant) -> None:
+    """The relative-time search proves through the encoding's certificate (proofs/timeshift.py):
+    with the encoding wrong, a property the shipped code violates must not come out proved,
+    and some verdict must change (the certificate refuses a closure or a claim)."""
+    key = m.space[0]
+    shipped = _relative_verdicts(key)
+    with applied(m):
+        mutated = _relative_verdicts(key)
+    false = [p for p, v in mutated.items() if v == "proved" and shipped[p] == "violated"]
+    assert not false, (m.name, key, false)
+    assert mutated != shipped, (m.name, key, "the mutant left every verdict as it was")
