@@ -67,6 +67,7 @@ def test_disabled_step_raises() -> None:
         apply_step(scn, s, Step("dispatch_goal", 0))
 
 
+@pytest.mark.slow   # 17 s each: the default suite stays under 15 minutes
 @pytest.mark.parametrize("configuration", ["apr2022", "dec2021"])
 def test_xenonite_completes_and_promises_are_not_slower(configuration: str) -> None:
     with_p, without = [], []

@@ -94,6 +94,7 @@ def _json_out(capsys, argv) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.slow   # 20 s: the default suite stays under 15 minutes
 def test_simulate_the_xenonite_file_gives_todays_makespans(capsys):
     """279 s with per-mutex lock answers (the default since issue 12: the extra answer steps
     change the seeded interleaving); atomic locks give the 278 s measured before."""
