@@ -9,6 +9,7 @@ the claims.  Errors are one line naming the file or option, the line and what wa
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ctypes
 import json
 import math
@@ -344,9 +345,11 @@ def cmd_check(args: argparse.Namespace) -> int:
             print(line)
         return EXIT_UNKNOWN if any(v.status == UNKNOWN for v in verdicts.values()) else EXIT_OK
     v = violated[0]
-    print("\ncounterexample (replayed on the executive):")
-    shown = Shown(scn, v.trace.states, v.trace.steps, v.property, v.reason, v.trace.loop)
-    report_violation(shown, outputs, _scenario_args(args), wait_for=True)
+    # With --json, stdout is one JSON object per line; the readable trace goes to stderr.
+    with contextlib.redirect_stdout(sys.stderr) if args.json else contextlib.nullcontext():
+        print("\ncounterexample (replayed on the executive):")
+        shown = Shown(scn, v.trace.states, v.trace.steps, v.property, v.reason, v.trace.loop)
+        report_violation(shown, outputs, _scenario_args(args), wait_for=True)
     return EXIT_VIOLATED
 
 

@@ -84,6 +84,17 @@ def test_check_json_is_one_object_per_property(capsys):
         ("lifecycle_legal", "no counterexample up to depth", 3)], rows
 
 
+def test_check_json_with_a_violation_keeps_stdout_json(capsys):
+    """The readable counterexample goes to stderr: every stdout line is one JSON object."""
+    assert main(["check", "--engine", "bmc", "bug-lock-kept-on-failure", "--depth", "16",
+                 "--json", "--property", "timeout_soundness"]) == 1
+    got = capsys.readouterr()
+    rows = [json.loads(line) for line in got.out.splitlines() if line.strip()]
+    assert [(r["property"], r["verdict"], r["depth"]) for r in rows] == [
+        ("timeout_soundness", "violated", 15)], rows
+    assert "counterexample (replayed on the executive)" in got.err
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("engine,horizon", [("kind", False), ("pdr", False), ("kind", True)])
 @pytest.mark.parametrize("e", [e for e in CATALOGUE if "violated" in e.expected.values()],
