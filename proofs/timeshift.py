@@ -28,9 +28,9 @@ Why it is sound, whether or not the argument above is right.  Nothing rests on t
   `HorizonSystem` (every state up to the encoding's exact range): I is the disjunction over
   the canonical states c of `state_is(c)` — c's non-time variables equal, each of its times
   at its exact distance from now, the old ones at least window + 1 seconds back and in c's
-  order.  z3 must show init ⇒ I, I ∧ T ⇒ I′ and I ⇒ P on the encoding, so if shifting or
-  forgetting old times changed anything the executive or the encoding does, I ∧ T ⇒ I′ fails
-  and the verdict stays open, with z3's reason.
+  order.  z3 and then Yices 2 must show init ⇒ I, I ∧ T ⇒ I′ and I ⇒ P on the encoding, so
+  if shifting or forgetting old times changed anything the executive or the encoding does,
+  I ∧ T ⇒ I′ fails and the verdict stays open, with the solver's reason.
 """
 from __future__ import annotations
 
@@ -58,7 +58,6 @@ class RelativeTimeSystem:
         self.monitors = monitors
         self.concrete = ScenarioSystem(scn, monitors=monitors)
         self.symbolic = HorizonSystem(scn, horizon, monitors=monitors)
-        self._members: dict[int, dict] = {}
 
     def canon(self, s: State) -> State:
         """The shifted state; without the monitors (the cone of influence of properties that
