@@ -33,12 +33,8 @@ from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.simulate import DEFAULT_MAX_STEPS, SCHEDULERS
 from promisecheck.proofs.bmc import SOLVERS
-from promisecheck.proofs.explicit import DEFAULT_MAX_STATES, TIME_BASES
+from promisecheck.proofs.explicit import DEFAULT_MAX_STATES, RELATIVE_DEPTH, TIME_BASES
 from promisecheck.proofs.swarm import DEFAULT_K as SWARM_K
-
-RELATIVE_DEPTH = 100_000
-"""`check --engine bfs --time relative`'s default depth: levels until the canonical states
-close (the state limit and the budget stop it before)."""
 from promisecheck.proofs.swarm import DEFAULT_STARTS as SWARM_STARTS
 
 EXIT_OK, EXIT_VIOLATED, EXIT_UNKNOWN, EXIT_INPUT = 0, 1, 2, 3

@@ -68,6 +68,9 @@ so the search stopped there."""
 TIME_BASES = ("absolute", "relative")
 """How the explicit search tells states apart: by their times, or by their times relative to
 now (proofs/timeshift.py)."""
+RELATIVE_DEPTH = 100_000
+"""The depth the relative search is given by `check --time relative` and by auto: levels
+until the shifted states close (the state limit and the budget stop it before)."""
 STATE_LIMIT = "unknown: state limit"
 TIME_BUDGET = "unknown: time budget"
 STOPPED_BY_INTERRUPT = "unknown: interrupted"
@@ -475,15 +478,15 @@ def _not_violated(exp: Exploration, name: str, failed: str | None) -> Verdict:
                        f"{exp.reason}; closure and property confirmed on the encoding by z3 "
                        "and yices"
                        + getattr(exp.system, "proof_scope", ""), seconds=exp.seconds)
-    depth = exp.depth if exp.status == EXHAUSTED else exp.reached
     why = f"{exp.reason}, but not proved: {failed}" if exp.status == EXHAUSTED else ""
     abstraction = getattr(exp.system, "abstraction", None)
     if abstraction:
-        depth = exp.diameter if exp.status == EXHAUSTED else exp.reached   # levels it searched
-        return Verdict(name, UNKNOWN, depth, f"{abstraction}: "
-                       + (why or f"no violation within {depth} levels")
+        searched = exp.diameter if exp.status == EXHAUSTED else exp.reached
+        return Verdict(name, UNKNOWN, searched, f"{abstraction}: "
+                       + (why or f"no violation within {searched} levels")
                        + "; not certified, so not a bounded verdict either", seconds=exp.seconds)
-    return Verdict(name, HOLDS_TO_DEPTH, depth, why, seconds=exp.seconds)
+    return Verdict(name, HOLDS_TO_DEPTH, exp.depth if exp.status == EXHAUSTED else exp.reached,
+                   why, seconds=exp.seconds)
 
 
 # ============================================================================ certificate
@@ -563,6 +566,7 @@ def _closed_from(system, graph: nx.DiGraph, u, here: z3.BoolRef, trans: z3.BoolR
     """The visited states T leads to from the class of u, as z3 confirms: u's graph
     successors, plus those z3's models show (each decoded and found visited); or why not."""
     allowed = list(graph.successors(u))
+    decode = getattr(system, "visited_state", None)
     for _ in range(EXTRA_SUCCESSORS + 1):
         solver = _solver(here, trans, z3.Not(z3.Or([after[v] for v in allowed]))
                          if allowed else z3.BoolVal(True))
@@ -573,7 +577,6 @@ def _closed_from(system, graph: nx.DiGraph, u, here: z3.BoolRef, trans: z3.BoolR
             if solver.reason_unknown() in INTERRUPT_REASONS:
                 raise KeyboardInterrupt
             return f"unknown: {solver.reason_unknown()}"
-        decode = getattr(system, "visited_state", None)
         nxt = decode(solver.model(), 1) if decode else None
         if nxt is None or nxt not in after or nxt in allowed:
             return "sat: a next state outside the visited set"

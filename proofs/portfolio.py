@@ -61,14 +61,13 @@ RELATIVE_MAX_STATES = 5_000
 handle; only its proved and violated verdicts are used."""
 RELATIVE_SHARE = 0.25
 """With a budget: the share of it that search may use (only if the first search left time)."""
-RELATIVE_DEPTH = 100_000
 
 
 def _bmc_job(scn: Scenario, props: tuple[str, ...], depth: int, budget: float | None,
              out: mp.Queue, solver: str | None = None) -> None:
     """The bounded process: the explicit search, then BMC for what it left unknown."""
     from promisecheck.proofs.bmc import SOLVERS, bmc
-    from promisecheck.proofs.explicit import check_explicit
+    from promisecheck.proofs.explicit import RELATIVE_DEPTH, check_explicit
     start = time.monotonic()
     searched = {v.property: v for v in check_explicit(
         scn, props, depth, budget=None if budget is None else budget * BFS_SHARE,

@@ -128,7 +128,10 @@ def test_a_counterexample_that_has_no_concrete_counterpart_is_rejected() -> None
     wrong = mapped_times(nxt, lambda t: t if t == -1 else t + 1)   # no concrete successor is this
     assert isinstance(system.concretize([step], [init, wrong]), str)
     path = system.concretize([step], [init, nxt])
-    assert not isinstance(path, str) and path[1][0].now == 0
+    assert not isinstance(path, str), path
+    steps, states = path
+    assert states[0] == initial_state(system.scn) and len(steps) == 1
+    assert system.canon(states[1]) == nxt and steps[0].name == step.name
 
 
 @pytest.mark.slow
