@@ -332,8 +332,12 @@ def cmd_check(args: argparse.Namespace) -> int:
         for p in props:
             print(f"  {p:<{_width(props)}} {verdicts[p].describe()}")
         for p, path in certs.items():
+            cert = verdicts[p].certificate
+            if not hasattr(cert, "invariant"):      # the explicit search's closed set
+                print(f"certificate of {p} written to {path}: {cert.readable()[0]}")
+                continue
             print(f"certificate of {p} written to {path}; its invariant, shortest conjuncts first:")
-            for line in describe_invariant(ScenarioSystem(scn), verdicts[p].certificate.invariant, 8):
+            for line in describe_invariant(ScenarioSystem(scn), cert.invariant, 8):
                 print(f"    {line[:150]}")
     violated = [v for v in verdicts.values() if v.status == VIOLATED]
     if not violated:
@@ -393,17 +397,19 @@ def _write_certificates(args: argparse.Namespace, scn: Scenario, verdicts: dict)
     if args.certificates is None:
         return {}
     from promisecheck.proofs.certificate import write_certificate
+    from promisecheck.proofs.closed_set import ClosedSetCertificate, write_closed_set
     from promisecheck.proofs.system import ScenarioSystem
     out = {}
     for name, v in verdicts.items():
-        if v.certificate is not None:
-            path = Path(args.certificates) / f"{name}.cert.json"
+        path = Path(args.certificates) / f"{name}.cert.json"
+        if isinstance(v.certificate, ClosedSetCertificate):
+            out[name] = str(write_closed_set(path, v.certificate, name, _scenario_args(args)))
+        elif v.certificate is not None:
             out[name] = str(write_certificate(path, v.certificate, ScenarioSystem(scn),
                                               _scenario_args(args)))
         elif str(v.status) == "proved":
-            print(f"no certificate file for {name}: proved by the explicit search, whose "
-                  "certificate is its closed state set, re-checked on the encoding by z3 and "
-                  "yices in this run and not stored", file=sys.stderr, flush=True)
+            print(f"no certificate file for {name}: its proof carries no certificate",
+                  file=sys.stderr, flush=True)
     return out
 
 
@@ -440,9 +446,10 @@ def _check_engine_options(args: argparse.Namespace) -> None:
                        f"--time applies to --engine bfs only, not {args.engine}")
     _refuse_unless(not args.horizon or args.engine in ("kind", "pdr"),
                    f"--horizon applies to --engine kind or pdr only, not {args.engine}")
-    if args.engine not in ("kind", "pdr", "auto"):
+    if args.engine not in ("kind", "pdr", "auto", "bfs"):
         _refuse_unless(args.certificates is None,
-                       "--certificates applies to --engine kind, pdr or auto (the provers)")
+                       "--certificates applies to --engine kind, pdr, bfs or auto (the engines "
+                       "that prove)")
     if args.certificates is not None:
         _refuse_unless(Path(args.certificates).is_dir(),
                        f"--certificates {args.certificates}: not an existing folder")
@@ -770,7 +777,8 @@ def _check_parser(sub) -> None:
                         "(the timing lemmas of acyclicity need it); the verdict and certificate "
                         "say so")
     p.add_argument("--certificates", default=None, metavar="DIR",
-                   help="kind/pdr: write each proved property's certificate to DIR/PROPERTY.cert.json")
+                   help="write each proved property's certificate to DIR/PROPERTY.cert.json (kind/pdr: "
+                        "an inductive invariant; bfs: the closed set of states)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object per property (verdict, depth, engine, seconds, "
                         "certificate and trace paths) instead of the table")
@@ -820,6 +828,11 @@ def cmd_certify(args: argparse.Namespace) -> int:
     if not (isinstance(doc, dict) and doc.get("format") == "promisecheck-certificate"):
         raise InputError("not a promisecheck certificate (expected format "
                          "'promisecheck-certificate')", source=src)
+    if doc.get("kind", "invariant") not in ("invariant", "closed-set"):
+        raise InputError(f"#kind: expected 'invariant' or 'closed-set', not {doc.get('kind')!r}",
+                         source=src)
+    if doc.get("kind") == "closed-set":
+        return _certify_closed_set(args, doc, src)
     name, k, text = doc.get("property"), doc.get("k", 1), doc.get("invariant_smt2")
     from promisecheck.properties.claims import is_property, scope_error
     if not isinstance(name, str) or not is_property(name) or not isinstance(k, int) or k < 1 \
@@ -844,6 +857,37 @@ def cmd_certify(args: argparse.Namespace) -> int:
     check_certificate(system, cert, args.timeout)
     for line in doc.get("readable") or []:
         print(f"  invariant: {str(line)[:150]}")
+    for solver, answer in cert.checks.items():
+        print(f"{solver:<6} {'confirms' if answer == 'unsat' else 'does not confirm'}: {answer}")
+    if cert.confirmed:
+        print(f"certificate of {name} re-checked: proved")
+        return EXIT_OK
+    print(f"certificate of {name} REJECTED", file=sys.stderr)
+    return EXIT_REJECTED
+
+
+def _certify_closed_set(args: argparse.Namespace, doc: dict, src: str) -> int:
+    """Re-check an explicit search's closed set (proofs/closed_set.py)."""
+    from promisecheck.proofs.closed_set import check_closed_set, closed_set_system, read_closed_set
+    from promisecheck.properties.claims import is_property, scope_error
+    name = doc.get("property")
+    if not isinstance(name, str) or not is_property(name):
+        raise InputError("expected 'property' (a property name)", source=src)
+    sa = doc.get("scenario_args")
+    if not isinstance(sa, dict):
+        raise InputError("#scenario_args must be an object", source=src)
+    cert = read_closed_set(doc, name, src)
+    scn = _replay_scenario(sa, src)
+    if scope_error(name, scn):
+        raise InputError(f"#property: {scope_error(name, scn)}", source=src)
+    system = closed_set_system(cert.system, scn, src)
+
+    def progress(done: int, total: int, seconds: float, solver: str) -> None:
+        print(f"certifying ({solver}) {done}/{total} states  {seconds:7.1f} s", file=sys.stderr,
+              flush=True)
+    check_closed_set(system, cert, args.timeout, progress, src)
+    for line in cert.readable():
+        print(f"  {line}")
     for solver, answer in cert.checks.items():
         print(f"{solver:<6} {'confirms' if answer == 'unsat' else 'does not confirm'}: {answer}")
     if cert.confirmed:

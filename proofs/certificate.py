@@ -292,6 +292,12 @@ def write_certificate(path: str | Path, cert: Certificate, system: UnboundedSyst
 
 def read_invariant(system: UnboundedSystem, text: str, source: str) -> z3.BoolRef:
     """Parse a stored invariant against the system's state-0 variables (by name)."""
+    return z3.And(read_assertions(system, text, source))
+
+
+def read_assertions(system: UnboundedSystem, text: str, source: str) -> list[z3.BoolRef]:
+    """The asserts of SMT-LIB2 text over the system's state-0 variables, in order; an
+    InputError names a variable the system does not have."""
     decls = {str(v): v for v in system.vars_of(0)}
     try:
         got = z3.parse_smt2_string(text)
@@ -303,7 +309,7 @@ def read_invariant(system: UnboundedSystem, text: str, source: str) -> z3.BoolRe
     if stray:
         raise InputError(f"the invariant names variables this scenario does not have: "
                          f"{', '.join(stray[:5])}", source=source)
-    return z3.And(list(got))
+    return list(got)
 
 
 def _constants(f: z3.ExprRef) -> Sequence[z3.ExprRef]:
@@ -324,8 +330,8 @@ class CertificateRejected(PromisecheckError):
 
 
 __all__ = ["Certificate", "check_certificate", "conditions", "shift", "write_certificate",
-           "read_invariant", "CertificateRejected", "UnboundedSystem", "smt2_script", "Condition",
-           "condition_smt2"]
+           "read_invariant", "read_assertions", "CertificateRejected", "UnboundedSystem",
+           "smt2_script", "Condition", "condition_smt2"]
 
 
 # ---------------------------------------------------------------------------- reading

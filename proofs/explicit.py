@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Iterator
+from typing import Any, Callable, Iterator
 
 import networkx as nx
 import z3
@@ -45,6 +45,7 @@ from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State, Step
 from promisecheck.proofs.certificate import Condition, yices_check_condition
+from promisecheck.proofs.closed_set import ClosedSetCertificate, describe_system, members_smt2
 from promisecheck.proofs.por import REDUCTIONS, require_independence, sleep_level
 from promisecheck.proofs.system import ExplicitSystem, ScenarioSystem, bad_or_false
 from promisecheck.proofs.verdict import (
@@ -136,6 +137,9 @@ class Exploration:
     transitions: int = 0
     pruned: int = 0
     hits: dict[str, "Violation | None"] = field(default_factory=dict)
+    certificate: Any = None
+    """After `certify_closed` confirmed some property: the closed set as a stored certificate
+    (proofs/closed_set.py), which the proved verdicts carry."""
 
     def level(self, k: int) -> list[State]:
         """The states first reached at depth k, in the order BFS found them."""
@@ -477,7 +481,8 @@ def _not_violated(exp: Exploration, name: str, failed: str | None) -> Verdict:
         return Verdict(name, PROVED, exp.depth,
                        f"{exp.reason}; closure and property confirmed on the encoding by z3 "
                        "and yices"
-                       + getattr(exp.system, "proof_scope", ""), seconds=exp.seconds)
+                       + getattr(exp.system, "proof_scope", ""), seconds=exp.seconds,
+                       certificate=exp.certificate)
     why = f"{exp.reason}, but not proved: {failed}" if exp.status == EXHAUSTED else ""
     abstraction = getattr(exp.system, "abstraction", None)
     if abstraction:
@@ -519,8 +524,9 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
     except Unsupported as exc:
         return dict.fromkeys(names, f"the encoding does not cover this scenario ({exc})")
     start_is = member.get(exp.init, z3.BoolVal(False))
+    init_member = exp.init if exp.init in member else None
     if _refuted("", _solver(init), z3.Not(start_is)):
-        start_is = z3.Or(list(member.values()))
+        start_is, init_member = z3.Or(list(member.values())), None
         closed = _refuted("init ⇒ I", _solver(init), z3.Not(start_is))
         if closed:
             return dict.fromkeys(names, closed)
@@ -553,7 +559,25 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
                                z3.Or([bad_steps[n] for n in held]))
         if second:
             out.update(dict.fromkeys(held, second))
+    held = [name for name in names if out[name] is None]
+    if held:
+        exp.certificate = _stored(exp, member, nexts, tuple(held), init_member)
     return out
+
+
+def _stored(exp: Exploration, member: dict, nexts: dict, held: tuple[str, ...], init
+            ) -> ClosedSetCertificate | None:
+    """The confirmed closed set as a certificate a file can hold (proofs/closed_set.py);
+    None for a system not built from a scenario (nothing could rebuild it from a file)."""
+    desc = describe_system(getattr(exp.system, "symbolic", exp.system))
+    if desc is None:
+        return None
+    order = {s: i for i, s in enumerate(member)}
+    engine = "bfs-relative" if getattr(exp.system, "abstraction", None) else "bfs"
+    return ClosedSetCertificate.of(held, engine, members_smt2(list(member.values())),
+                                   [[order[v] for v in nexts[u]] for u in member],
+                                   None if init is None else order[init], desc,
+                                   {"z3": "unsat", "yices": "unsat"})
 
 
 EXTRA_SUCCESSORS = 50

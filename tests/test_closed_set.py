@@ -1,0 +1,112 @@
+"""The explicit search's proofs as stored certificates (proofs/closed_set.py): a proved verdict
+carries its closed set, the set is re-checked by z3 and Yices on a system rebuilt from its
+description, and a set that is not closed, or that is relabelled to a property the scenario
+violates, is refused by both solvers; `check --certificates` writes it and `certify` re-checks
+it from the file alone."""
+from __future__ import annotations
+
+import copy
+import json
+
+import pytest
+
+from promisecheck.cli.main import main
+from promisecheck.proofs.closed_set import (
+    ClosedSetCertificate,
+    check_closed_set,
+    closed_set_system,
+)
+from promisecheck.proofs.explicit import check_explicit
+from promisecheck.proofs.verdict import PROVED, VIOLATED
+from promisecheck.scenarios.catalogue import entry
+
+
+def _proved(name: str, **kw) -> tuple:
+    scn = entry(name).scenario()
+    got = {v.property: v for v in check_explicit(scn, **kw)}
+    return scn, got
+
+
+def _recheck(scn, cert: ClosedSetCertificate) -> dict:
+    fresh = copy.deepcopy(cert)
+    fresh.checks = {}
+    return check_closed_set(closed_set_system(cert.system, scn), fresh).checks
+
+
+def test_a_proof_carries_a_closed_set_that_both_solvers_confirm_again() -> None:
+    scn, got = _proved("scenario3", depth=40)
+    assert all(v.status == PROVED for v in got.values()), [v.describe() for v in got.values()]
+    cert = got["deadlock_freedom"].certificate
+    assert isinstance(cert, ClosedSetCertificate) and cert.size == 34 and cert.init == 0
+    assert set(cert.properties) == set(got), cert.properties
+    assert _recheck(scn, cert) == {"z3": "unsat", "yices": "unsat"}
+
+
+def test_a_set_that_is_not_closed_is_refused_by_both_solvers() -> None:
+    scn, got = _proved("scenario3", depth=40)
+    cert = copy.deepcopy(got["promises_kept"].certificate)
+    u = next(i for i, nx in enumerate(cert.nexts) if nx)
+    cert.nexts[u] = cert.nexts[u][1:]              # one successor link dropped
+    checks = _recheck(scn, cert)
+    assert checks["z3"].startswith("sat on I ∧ T ⇒ I′"), checks
+    assert checks["yices"].startswith("sat on I ∧ T ⇒ I′"), checks
+
+
+@pytest.mark.parametrize("name", ["bug-take-delayed-resource", "promise-late"])
+def test_a_set_relabelled_to_a_violated_property_is_refused(name) -> None:
+    """The entry's other properties are proved by its closed set; the same set does not
+    certify its planted property (a state claim, then a step claim), which the search
+    violates."""
+    e = entry(name)
+    scn, got = _proved(e.name, depth=200)
+    assert got[e.planted].status == VIOLATED, got[e.planted].describe()
+    proved = next(v for v in got.values() if v.status == PROVED)
+    cert = copy.deepcopy(proved.certificate)
+    cert.properties = (e.planted,)
+    checks = _recheck(scn, cert)
+    assert checks["z3"] != "unsat" and checks["yices"] != "unsat", checks
+
+
+def test_relative_search_proof_round_trips_through_a_file(tmp_path, capsys) -> None:
+    argv = ["check", "scenario1", "--engine", "bfs", "--time", "relative", "--property",
+            "deadlock_freedom", "--certificates", str(tmp_path)]
+    assert main(argv) == 0, capsys.readouterr()
+    out = capsys.readouterr().out
+    path = tmp_path / "deadlock_freedom.cert.json"
+    assert f"certificate of deadlock_freedom written to {path}" in out, out
+    doc = json.loads(path.read_text())
+    assert (doc["kind"], doc["engine"], doc["system"]["system"]) == (
+        "closed-set", "bfs-relative", "horizon"), doc["system"]
+    assert main(["certify", str(path)]) == 0
+    assert "re-checked: proved" in capsys.readouterr().out
+    assert main(argv) == 3                         # never overwritten
+    assert "refusing to overwrite" in capsys.readouterr().err
+
+
+def test_a_tampered_file_is_rejected_and_a_malformed_one_is_an_input_error(tmp_path, capsys
+                                                                            ) -> None:
+    assert main(["check", "scenario3", "--engine", "bfs", "--property", "lifecycle_legal",
+                 "--certificates", str(tmp_path)]) == 0
+    capsys.readouterr()
+    path = tmp_path / "lifecycle_legal.cert.json"
+    doc = json.loads(path.read_text())
+    bad = tmp_path / "bad.json"
+    tampered = dict(doc, successors=[[] for _ in doc["successors"]])
+    bad.write_text(json.dumps(tampered))
+    assert main(["certify", str(bad)]) == 4
+    got = capsys.readouterr()
+    assert "does not confirm: sat on I ∧ T ⇒ I′" in got.out and "REJECTED" in got.err, got
+    for change, says in ((dict(system={"system": "cubic"}), "#system.system must be"),
+                         (dict(successors=[[999]] * len(doc["successors"])), "out of range"),
+                         (dict(members_smt2="(assert nosuch@0)"), "not SMT-LIB2"),
+                         (dict(kind="pile"), "#kind: expected")):
+        bad.write_text(json.dumps(dict(doc, **change)))
+        assert main(["certify", str(bad)]) == 3, change
+        err = capsys.readouterr().err
+        assert says in err and str(bad) in err and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("engine", ["bmc", "swarm"])
+def test_engines_that_never_prove_refuse_certificates(engine, tmp_path, capsys) -> None:
+    assert main(["check", "scenario1", "--engine", engine, "--certificates", str(tmp_path)]) == 3
+    assert "--certificates applies to" in capsys.readouterr().err
