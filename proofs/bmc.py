@@ -225,12 +225,7 @@ def _unroll(run: _Run, depth: int, progress: Callable[[Progress], None] | None
     for k in range(depth + 1):
         if k > 0:
             run.unroll.extend()
-        if _any_bad(run, k):
-            if k > 0:
-                for name in list(run.open_):
-                    _check(run, name, "step", k - 1)
-            for name in list(run.open_):
-                _check(run, name, "state", k)
+        _check_depth(run, k)
         run.checked = k
         if progress:
             progress(Progress(k, run.elapsed(), list(run.open_)))
@@ -245,13 +240,45 @@ def _bads(run: _Run, names: list[str], kind: str, i: int) -> list[z3.BoolRef]:
     return [b for b in (run.system.bad(n, kind, i) for n in names) if b is not None]
 
 
-def _any_bad(run: _Run, k: int) -> bool:
-    """One query for all open properties at depth k (state claims at k, step claims at the
-    transition into k); only when it is not unsat is each property asked on its own."""
-    bads = _bads(run, run.open_, "state", k) + (_bads(run, run.open_, "step", k - 1) if k else [])
-    if not bads:
-        return False
-    return run.ask(z3.Or(bads), "any_bad") != z3.unsat
+def _check_depth(run: _Run, k: int) -> None:
+    """Every open property at depth k.  One query asks whether any of them is bad (state
+    claims at k, step claims on the transition into k).  While it is sat, each property whose
+    claim the model violates takes its counterexample from that model (replayed like any
+    other) and the rest are asked again together; an unknown answer, or a model none of
+    whose violations replays, falls back to one query per property."""
+    while run.open_:
+        bads = _bads(run, run.open_, "state", k) + (_bads(run, run.open_, "step", k - 1)
+                                                    if k else [])
+        if not bads:
+            return
+        res = run.ask(z3.Or(bads), "any_bad")
+        if res == z3.unsat:
+            return
+        if res == z3.sat and _from_model(run, k):
+            continue
+        if k > 0:
+            for name in list(run.open_):
+                _check(run, name, "step", k - 1)
+        for name in list(run.open_):
+            _check(run, name, "state", k)
+        return
+
+
+def _from_model(run: _Run, k: int) -> list[str]:
+    """The open properties the current model violates at depth k and whose counterexample
+    from it replays, each closed as violated (step claims first, as `_check` asks them)."""
+    model, closed = run.unroll.model, []
+    for name in list(run.open_):
+        for kind, at in ((("step", k - 1),) if k else ()) + (("state", k),):
+            bad = run.system.bad(name, kind, at)
+            if bad is None or not z3.is_true(model.eval(bad, model_completion=True)):
+                continue
+            found = run.system.counterexample(model, name, kind, at)
+            if not isinstance(found, str):
+                run.close(name, VIOLATED, at + (1 if kind == "step" else 0), found.message, found)
+                closed.append(name)
+                break
+    return closed
 
 
 def _check(run: _Run, name: str, kind: str, at: int) -> None:
