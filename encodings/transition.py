@@ -1011,9 +1011,20 @@ class Encoding:
         pairs += list(zip(self.sel(0).fields(), self.sel(i).fields()))
         return pairs
 
-    def _transition(self, i: int) -> z3.BoolRef:
+    def lane_transition(self, i: int, lane: int | None) -> z3.BoolRef:
+        """T restricted to one lane (proofs/chain.py): the steps of agent `lane`, or, for
+        None, the system's steps (end_scenario, advance_time).  The same relation as
+        `transition` with the other rows' cases left out, so it is smaller to build and to
+        solve; together the lanes are every row of the step table."""
+        return self.instance(("T", "lane", lane), lambda j: self._transition(j, lane), i)
+
+    def _transition(self, i: int, lane: int | None | str = "all") -> z3.BoolRef:
         v, w, sel = self.sv(i), self.sv(i + 1), self.sel(i)
-        cases = self.step_cases(v, sel)
+        if ("cases",) not in v.cache:
+            v.cache[("cases",)] = self.step_cases(v, sel)
+        cases = v.cache[("cases",)]
+        if lane != "all":
+            cases = [c for c in cases if c.agent == lane]
         conj = [_or(z3.And(self.picked(sel, c.kind, c.agent), c.guard) for c in cases)]
         conj.append(self.canonical_selector(sel))
         cur, nxt = v.all_vars(), w.all_vars()
