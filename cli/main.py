@@ -298,6 +298,11 @@ def cmd_check(args: argparse.Namespace) -> int:
     _refuse_unless(args.liveness == "explicit" or any(p in LIVENESS_PROPERTIES for p in props),
                    "--liveness applies to the liveness properties only "
                    f"({', '.join(LIVENESS_PROPERTIES)})")
+    if args.certificates is not None:      # refused before the run, not after it
+        taken = [str(Path(args.certificates) / f"{p}.cert.json") for p in props
+                 if (Path(args.certificates) / f"{p}.cert.json").exists()]
+        _refuse_unless(not taken, f"--certificates {args.certificates}: {taken[0] if taken else ''} "
+                       "exists; refusing to overwrite it (choose another folder or move it)")
     outputs = checked_outputs(args.trace, args.timeline)
     started = time.monotonic()
     scn = _command_scenario(args)

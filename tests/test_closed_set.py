@@ -79,8 +79,10 @@ def test_relative_search_proof_round_trips_through_a_file(tmp_path, capsys) -> N
         "closed-set", "bfs-relative", "horizon"), doc["system"]
     assert main(["certify", str(path)]) == 0
     assert "re-checked: proved" in capsys.readouterr().out
-    assert main(argv) == 3                         # never overwritten
+    before = path.read_bytes()
+    assert main(argv) == 3                         # refused before the run, never overwritten
     assert "refusing to overwrite" in capsys.readouterr().err
+    assert path.read_bytes() == before
 
 
 def test_a_tampered_file_is_rejected_and_a_malformed_one_is_an_input_error(tmp_path, capsys
