@@ -862,9 +862,14 @@ def cmd_certify(args: argparse.Namespace) -> int:
     check_certificate(system, cert, args.timeout)
     for line in doc.get("readable") or []:
         print(f"  invariant: {str(line)[:150]}")
-    for solver, answer in cert.checks.items():
+    return _certified(name, cert.checks, cert.confirmed)
+
+
+def _certified(name: str, checks: dict[str, str], confirmed: bool) -> int:
+    """What each solver said, and the exit code of `certify`."""
+    for solver, answer in checks.items():
         print(f"{solver:<6} {'confirms' if answer == 'unsat' else 'does not confirm'}: {answer}")
-    if cert.confirmed:
+    if confirmed:
         print(f"certificate of {name} re-checked: proved")
         return EXIT_OK
     print(f"certificate of {name} REJECTED", file=sys.stderr)
@@ -893,13 +898,7 @@ def _certify_closed_set(args: argparse.Namespace, doc: dict, src: str) -> int:
     check_closed_set(system, cert, args.timeout, progress, src)
     for line in cert.readable():
         print(f"  {line}")
-    for solver, answer in cert.checks.items():
-        print(f"{solver:<6} {'confirms' if answer == 'unsat' else 'does not confirm'}: {answer}")
-    if cert.confirmed:
-        print(f"certificate of {name} re-checked: proved")
-        return EXIT_OK
-    print(f"certificate of {name} REJECTED", file=sys.stderr)
-    return EXIT_REJECTED
+    return _certified(name, cert.checks, cert.confirmed)
 
 
 def _other_parsers(sub) -> None:
