@@ -33,7 +33,12 @@ from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.simulate import DEFAULT_MAX_STEPS, SCHEDULERS
 from promisecheck.proofs.bmc import SOLVERS
-from promisecheck.proofs.explicit import DEFAULT_MAX_STATES, RELATIVE_DEPTH, TIME_BASES
+from promisecheck.proofs.explicit import (
+    CERTIFY_MAX_STATES,
+    DEFAULT_MAX_STATES,
+    RELATIVE_DEPTH,
+    TIME_BASES,
+)
 from promisecheck.proofs.swarm import DEFAULT_K as SWARM_K
 from promisecheck.proofs.swarm import DEFAULT_STARTS as SWARM_STARTS
 
@@ -445,6 +450,8 @@ def _check_engine_options(args: argparse.Namespace) -> None:
     if args.engine != "bfs":
         _refuse_unless(args.max_states is None,
                        f"--max-states applies to --engine bfs only ({args.engine} stores no states)")
+        _refuse_unless(args.certify_max_states is None,
+                       f"--certify-max-states applies to --engine bfs only, not {args.engine}")
         _refuse_unless(args.reduction == "none",
                        f"--reduction applies to --engine bfs only, not {args.engine}")
         _refuse_unless(args.time_base == "absolute",
@@ -489,9 +496,11 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
             print(f"depth {pr.depth:>3}  {pr.seconds:7.1f} s  {pr.states} states", file=sys.stderr,
                   flush=True)
         limit = DEFAULT_MAX_STATES if args.max_states is None else args.max_states
+        certify = (CERTIFY_MAX_STATES if args.certify_max_states is None
+                   else args.certify_max_states)
         found = check_explicit(scn, props, args.depth, budget=args.budget, progress=states,
                                max_states=limit, reduction=args.reduction,
-                               time_base=args.time_base)
+                               time_base=args.time_base, certify_max_states=certify)
         return {v.property: v for v in found}
     if args.engine == "swarm":
         return _run_swarm(args, scn, props)
@@ -796,6 +805,9 @@ def _check_parser(sub) -> None:
     p.add_argument("--max-states", type=_integer(1), default=None,
                    help=f"bfs only: give up (unknown) beyond this many states "
                         f"(default {DEFAULT_MAX_STATES})")
+    p.add_argument("--certify-max-states", type=_integer(1), default=None,
+                   help="bfs only: certify a closed set of at most this many states (default "
+                        f"{CERTIFY_MAX_STATES}; z3 takes about 0.1-0.25 s per state on Xenonite)")
     p.add_argument("--reduction", choices=("none", "sleep"), default="none",
                    help="bfs only: sleep: partial-order reduction by sleep sets (proofs/por.py): "
                         "the same states and verdicts at the same depths from fewer transitions; "

@@ -64,7 +64,7 @@ class Verdict:
 
     def describe(self) -> str:
         if self.status == HOLDS_TO_DEPTH:
-            return f"{HOLDS_TO_DEPTH} {self.depth}"
+            return f"{HOLDS_TO_DEPTH} {self.depth}" + (f" ({self.reason})" if self.reason else "")
         if self.status == VIOLATED:
             return f"violated at depth {self.depth}: {self.reason}"
         if self.status == UNKNOWN and self.depth < 0:

@@ -112,3 +112,15 @@ def test_a_tampered_file_is_rejected_and_a_malformed_one_is_an_input_error(tmp_p
 def test_engines_that_never_prove_refuse_certificates(engine, tmp_path, capsys) -> None:
     assert main(["check", "scenario1", "--engine", engine, "--certificates", str(tmp_path)]) == 3
     assert "--certificates applies to" in capsys.readouterr().err
+
+
+def test_certify_max_states_bounds_the_certificate(capsys) -> None:
+    """Past the limit the closed set is not certified, so nothing is proved (the bounded
+    verdict says why); the option is refused for engines that certify no closed set."""
+    assert main(["check", "scenario3", "--engine", "bfs", "--property", "deadlock_freedom",
+                 "--certify-max-states", "10"]) == 0
+    out = capsys.readouterr().out
+    assert "no counterexample up to depth 30" in out and " proved (" not in out, out
+    assert "but not proved: 34 states are too many to certify (limit 10)" in out, out
+    assert main(["check", "scenario3", "--engine", "bmc", "--certify-max-states", "10"]) == 3
+    assert "--certify-max-states applies to --engine bfs only" in capsys.readouterr().err
