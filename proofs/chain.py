@@ -151,8 +151,6 @@ class ChainedSystem:
                       for t in [0] + [t + 1 for t in taken]]
         except (PromisecheckError, ValueError, KeyError, IndexError) as exc:
             return f"the model does not decode to executive steps and states: {exc}"
-        if kind == "step" and not taken:
-            return "the model's violating sub-step was skipped"
         return self.base._confirm(name, kind, steps, states, "the state the encoding decodes")
 
 

@@ -57,7 +57,6 @@ class ClosedSetCertificate:
     init: int | None
     system: dict
     checks: dict[str, str] = field(default_factory=dict)
-    kind: str = KIND
 
     @classmethod
     def of(cls, properties: tuple[str, ...], engine: str, text: str, nexts: list[list[int]],

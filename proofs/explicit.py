@@ -44,8 +44,13 @@ from promisecheck.encodings.transition import Encoding
 from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State, Step
-from promisecheck.proofs.certificate import Condition, yices_check_condition
-from promisecheck.proofs.closed_set import ClosedSetCertificate, describe_system, members_smt2
+from promisecheck.proofs.certificate import yices_check_condition
+from promisecheck.proofs.closed_set import (
+    ClosedSetCertificate,
+    closed_set_conditions,
+    describe_system,
+    members_smt2,
+)
 from promisecheck.proofs.por import REDUCTIONS, require_independence, sleep_level
 from promisecheck.proofs.system import ExplicitSystem, ScenarioSystem, bad_or_false
 from promisecheck.proofs.verdict import (
@@ -612,18 +617,13 @@ def _yices_closed(member: dict, after: dict, nexts: dict, init: z3.BoolRef,
                   start_is: z3.BoolRef, trans: z3.BoolRef, bad_state: z3.BoolRef,
                   bad_step: z3.BoolRef) -> str | None:
     """The same certificate, asked of the second solver (Yices 2, proofs/certificate.py) as
-    verification conditions with one goal per visited state u — u ⇒ one of the states z3
-    confirmed next, u ⇒ no bad state, u ∧ T ⇒ no bad step — each condition in one
-    incremental run.  None when Yices answers unsat throughout."""
-    conds = [Condition("init ⇒ I", (init,), (start_is,)),
-             Condition("I ∧ T ⇒ I′", (trans,),
-                       tuple(z3.Implies(here, z3.Or([after[v] for v in nexts[u]]
-                                                    or [z3.BoolVal(False)]))
-                             for u, here in member.items())),
-             Condition("I ⇒ P (state claims)", (), tuple(z3.Implies(here, z3.Not(bad_state))
-                                                        for here in member.values())),
-             Condition("I ∧ T ⇒ P (step claims)", (trans,),
-                       tuple(z3.Implies(here, z3.Not(bad_step)) for here in member.values()))]
+    the verification conditions of proofs/closed_set.py with one goal per visited state u —
+    u ⇒ one of the states z3 confirmed next, u ⇒ no bad state, u ∧ T ⇒ no bad step — each
+    condition in one incremental run.  None when Yices answers unsat throughout."""
+    order = {s: i for i, s in enumerate(member)}
+    conds = closed_set_conditions(list(member.values()), [after[s] for s in member],
+                                  [[order[v] for v in nexts[u]] for u in member], init,
+                                  start_is, trans, bad_state, bad_step)
     for cond in conds:
         answer = yices_check_condition(cond, None)
         if answer != "unsat":
