@@ -1,0 +1,86 @@
+"""Where a closed set's certificate spends its time, per visited state (proofs/explicit.py).
+
+    python benchmarks/certify_cost.py [--robots 2] [--containers 2] [--locks atomic]
+                                      [--first 1000] [--count 10]
+
+Runs the search with times relative to now on Xenonite (Apr-2022) until it closes, then for
+`--count` visited states from index `--first` on, times the three questions `certify_closed`
+asks of each (a fresh z3 QF_BV solver each): the closure (`_closed_from`, with the number of
+solves it needed), the state claims and the step claims of the properties the search did not
+violate; and, for comparison, the step claims asked of the closure's solver after its check.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from dataclasses import replace
+
+import z3
+
+from promisecheck.model.scenario import compile_scenario
+from promisecheck.proofs import explicit
+from promisecheck.proofs.system import bad_or_false
+from promisecheck.proofs.timeshift import RelativeTimeSystem
+from promisecheck.properties.claims import PROPERTIES
+from promisecheck.scenarios.xenonite import xenonite
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--robots", type=int, default=2)
+    ap.add_argument("--containers", type=int, default=2)
+    ap.add_argument("--locks", choices=("per-mutex", "atomic"), default="atomic")
+    ap.add_argument("--first", type=int, default=1000)
+    ap.add_argument("--count", type=int, default=10)
+    a = ap.parse_args()
+    spec = xenonite(robots=a.robots, containers=a.containers).spec
+    scn = compile_scenario(replace(spec, options=replace(spec.options, locks=a.locks)))
+    system = RelativeTimeSystem(scn)
+    exp = explicit.explore_system(system, 100_000, budget=600, max_states=400_000)
+    held = tuple(p for p in PROPERTIES if explicit.first_violation(exp, p) is None)
+    print(f"{exp.status}: {exp.graph.number_of_nodes()} classes; not violated: {', '.join(held)}")
+    trans = system.trans(0)
+    bad_state = z3.Or([bad_or_false(system, n, "state", 0) for n in held])
+    bad_step = z3.Or([bad_or_false(system, n, "step", 0) for n in held])
+    nodes = list(exp.graph.nodes)[a.first:a.first + a.count]
+    after = {s: system.state_is(1, s) for s in
+             {v for u in nodes for v in exp.graph.successors(u)}}
+    rows = []
+    for u in nodes:
+        here = system.state_is(0, u)
+        solves = [0]
+
+        def counting(*xs, _solves=solves):
+            _solves[0] += 1
+            return z3_solver(*xs)
+        explicit._solver = counting
+        t = time.monotonic()
+        closed = explicit._closed_from(system, exp.graph, u, here, trans, after)
+        closure = time.monotonic() - t
+        explicit._solver = z3_solver
+        t = time.monotonic()
+        explicit._refuted("", z3_solver(here), bad_state)
+        state = time.monotonic() - t
+        t = time.monotonic()
+        explicit._refuted("", z3_solver(here, trans), bad_step)
+        step = time.monotonic() - t
+        shared = z3_solver(here, trans)
+        shared.check()
+        t = time.monotonic()
+        with shared:
+            shared.add(bad_step)
+            shared.check()
+        rows.append((closure, solves[0], state, step, time.monotonic() - t,
+                     isinstance(closed, list)))
+    med = [statistics.median(r[i] for r in rows) for i in range(5)]
+    print(f"medians over {len(rows)} classes: closure {med[0]:.2f} s ({med[1]:g} solves), "
+          f"state claims {med[2]:.2f} s, step claims {med[3]:.2f} s "
+          f"({med[4]:.2f} s on the closure's solver); closed: {sum(r[5] for r in rows)}")
+
+
+z3_solver = explicit._solver
+
+
+if __name__ == "__main__":
+    main()
