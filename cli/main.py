@@ -304,8 +304,7 @@ def cmd_check(args: argparse.Namespace) -> int:
                    "--liveness applies to the liveness properties only "
                    f"({', '.join(LIVENESS_PROPERTIES)})")
     if args.certificates is not None:      # refused before the run, not after it
-        taken = [str(Path(args.certificates) / f"{p}.cert.json") for p in props
-                 if (Path(args.certificates) / f"{p}.cert.json").exists()]
+        taken = [str(_cert_path(args, p)) for p in props if _cert_path(args, p).exists()]
         _refuse_unless(not taken, f"--certificates {args.certificates}: {taken[0] if taken else ''} "
                        "exists; refusing to overwrite it (choose another folder or move it)")
     outputs = checked_outputs(args.trace, args.timeline)
@@ -402,6 +401,11 @@ def _timeout_text(scn: Scenario) -> str:
     return "none" if t is None else str(t)
 
 
+def _cert_path(args: argparse.Namespace, name: str) -> Path:
+    """Where `--certificates DIR` puts the certificate of property `name`."""
+    return Path(args.certificates) / f"{name}.cert.json"
+
+
 def _write_certificates(args: argparse.Namespace, scn: Scenario, verdicts: dict) -> dict[str, str]:
     """Each proved property's certificate, as DIR/PROPERTY.cert.json (never overwriting)."""
     if args.certificates is None:
@@ -411,7 +415,7 @@ def _write_certificates(args: argparse.Namespace, scn: Scenario, verdicts: dict)
     from promisecheck.proofs.system import ScenarioSystem
     out = {}
     for name, v in verdicts.items():
-        path = Path(args.certificates) / f"{name}.cert.json"
+        path = _cert_path(args, name)
         if isinstance(v.certificate, ClosedSetCertificate):
             out[name] = str(write_closed_set(path, v.certificate, name, _scenario_args(args)))
         elif v.certificate is not None:
@@ -807,7 +811,7 @@ def _check_parser(sub) -> None:
                         f"(default {DEFAULT_MAX_STATES})")
     p.add_argument("--certify-max-states", type=_integer(1), default=None,
                    help="bfs only: certify a closed set of at most this many states (default "
-                        f"{CERTIFY_MAX_STATES}; z3 takes about 0.1-0.25 s per state on Xenonite)")
+                        f"{CERTIFY_MAX_STATES}; its cost per state is measured in docs/results.md)")
     p.add_argument("--reduction", choices=("none", "sleep"), default="none",
                    help="bfs only: sleep: partial-order reduction by sleep sets (proofs/por.py): "
                         "the same states and verdicts at the same depths from fewer transitions; "

@@ -1,4 +1,5 @@
-"""Fewer transitions per mission: BMC over rounds of chained steps (`check --engine bmc --chain`).
+"""Fewer transitions per mission: BMC over rounds of chained steps (an experiment: `chained_bmc`
+from Python and benchmarks/bmc_rounds.py; `check` does not offer it, docs/results.md says why).
 
 One transition of the plain encoding is one executive step, so a mission of about a thousand
 steps is a thousand transitions deep.  Here one transition is a *round*: a fixed sequence of
@@ -33,7 +34,7 @@ from promisecheck.encodings.layout import decode_state, horizon_for_depth, model
 from promisecheck.model.errors import PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.proofs.system import ScenarioSystem
-from promisecheck.proofs.verdict import HOLDS_TO_DEPTH, VIOLATED, Counterexample, Progress, Verdict
+from promisecheck.proofs.verdict import VIOLATED, Counterexample, Progress, Verdict
 from promisecheck.properties.claims import PROPERTIES, claims_of, needs_monitors
 
 Lane = int | None
@@ -171,7 +172,7 @@ def chained_bmc(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, depth: 
     system = ChainedSystem(base, lanes)
     out = bmc_system(system, properties, depth, budget, progress, solver)
     for v in out.values():
-        if v.status == HOLDS_TO_DEPTH or (v.status != VIOLATED and v.depth >= 0):
+        if v.status != VIOLATED and v.depth >= 0:
             note = DEPTH_NOTE.format(round=round_text(scn, lanes), k=v.depth,
                                      steps=v.depth * len(lanes))
             v.reason = f"{v.reason}; {note}" if v.reason else note

@@ -90,9 +90,6 @@ class ClosedSetCertificate:
     def size(self) -> int:
         return len(self.nexts)
 
-    def summary(self) -> str:
-        return "; ".join(f"{k}: {v}" for k, v in self.checks.items())
-
 
 def members_smt2(members: list[z3.BoolRef]) -> str:
     s = z3.Solver()
