@@ -489,9 +489,47 @@ def model_values(sv: StateVars, model: z3.ModelRef) -> dict[str, object]:
 
 def state_equals(sv: StateVars, values: Mapping[str, object]) -> z3.BoolRef:
     """The state predicate 'the variables of sv have exactly these values'."""
-    return z3.And([v == coerce(v, values[name]) for name, v in sv.all_vars().items()])
+    return conjunction([equals(v, coerce_cached(v, values[name]))
+                        for name, v in sv.all_vars().items()])
+
+
+# A closed set's certificate builds two predicates of this kind per state, over every variable
+# (about 900 on Xenonite 2 × 2): through z3.And and `==`, which cast and check each argument
+# in Python, that took 18 ms a state, longer than z3 then takes to use it.  These build the
+# same terms with z3's C API directly.
+def conjunction(terms: list[z3.BoolRef]) -> z3.BoolRef:
+    """z3.And(terms) for Boolean terms of one context (True when there are none)."""
+    if not terms:
+        return z3.BoolVal(True)
+    if len(terms) == 1:
+        return terms[0]
+    ctx = terms[0].ctx
+    args = (z3.Ast * len(terms))(*[t.as_ast() for t in terms])
+    return z3.BoolRef(z3.Z3_mk_and(ctx.ref(), len(terms), args), ctx)
+
+
+def equals(a: z3.ExprRef, b: z3.ExprRef) -> z3.BoolRef:
+    """a == b for terms of one sort (the caller's to ensure)."""
+    ctx = a.ctx
+    return z3.BoolRef(z3.Z3_mk_eq(ctx.ref(), a.as_ast(), b.as_ast()), ctx)
+
+
+_CONSTANTS: dict[tuple[int, int], z3.ExprRef] = {}
+
+
+def coerce_cached(var: z3.ExprRef, value: object) -> z3.ExprRef:
+    """`coerce`, with the constants of the main context kept (a state predicate uses few)."""
+    if isinstance(value, bool) or not isinstance(value, int) or z3.is_bool(var) \
+            or var.ctx is not z3.main_ctx():
+        return coerce(var, value)
+    key = (value, var.size())
+    got = _CONSTANTS.get(key)
+    if got is None:
+        got = _CONSTANTS[key] = coerce(var, value)
+    return got
 
 
 __all__ = ["Layout", "StateVars", "Widths", "Writes", "Assignment", "encode_state",
            "decode_state", "model_values", "state_equals", "Unsupported", "EncodingError",
-           "widths_for", "horizon_for_depth", "max_jump", "atom_name", "MONITOR_PREFIX"]
+           "widths_for", "horizon_for_depth", "max_jump", "atom_name", "MONITOR_PREFIX",
+           "conjunction", "equals", "coerce_cached"]

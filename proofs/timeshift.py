@@ -38,7 +38,13 @@ from typing import Any, Callable, Sequence
 
 import z3
 
-from promisecheck.encodings.layout import MONITOR_PREFIX, encode_state
+from promisecheck.encodings.layout import (
+    MONITOR_PREFIX,
+    coerce_cached,
+    conjunction,
+    encode_state,
+    equals,
+)
 from promisecheck.model.abstraction import MAX_OLD, mapped_times, shifted_state, time_cap
 from promisecheck.model.errors import PromisecheckError
 from promisecheck.model.scenario import Scenario
@@ -178,8 +184,7 @@ class RelativeTimeSystem:
                 continue
             value = at[name]
             if later[name] == value:
-                out.append(var == (z3.BoolVal(value) if isinstance(value, bool)
-                                   else z3.BitVecVal(value, var.size())))
+                out.append(equals(var, coerce_cached(var, value)))
                 continue
             d = value - c.now                   # a time of c: its distance from now
             if d >= -self.window:
@@ -194,7 +199,7 @@ class RelativeTimeSystem:
             old.sort(key=lambda p: p[0])
             for (va, a), (vb, b) in zip(old, old[1:]):
                 out.append(a == b if va == vb else z3.ULT(a, b))
-        return z3.And(out)
+        return conjunction(out)
 
 
 def _plus_one(t: int) -> int:
