@@ -1,13 +1,18 @@
 """Where a closed set's certificate spends its time, per visited state (proofs/explicit.py).
 
     python benchmarks/certify_cost.py [--robots 2] [--containers 2] [--locks atomic]
-                                      [--first 1000] [--count 10]
+                                      [--first 1000] [--count 10] [--property P]
+                                      [--solvers]
 
 Runs the search with times relative to now on Xenonite (Apr-2022) until it closes, then for
 `--count` visited states from index `--first` on, times the three questions `certify_closed`
 asks of each (a fresh z3 QF_BV solver each): the closure (`_closed_from`, with the number of
 solves it needed), the state claims and the step claims of the properties the search did not
 violate; and, for comparison, the step claims asked of the closure's solver after its check.
+
+`--solvers`: instead, the closure question of each of those states (its graph successors),
+asked of z3's QF_BV set-up and of `member_solver` (proofs/closed_set.py) side by side, and of
+Yices 2 in one incremental run for all of them and one run per state.
 """
 from __future__ import annotations
 
@@ -20,6 +25,8 @@ import z3
 
 from promisecheck.model.scenario import compile_scenario
 from promisecheck.proofs import explicit
+from promisecheck.proofs.certificate import Condition, yices_check, yices_check_condition
+from promisecheck.proofs.closed_set import Lazy, member_solver
 from promisecheck.proofs.system import bad_or_false
 from promisecheck.proofs.timeshift import RelativeTimeSystem
 from promisecheck.properties.claims import PROPERTIES
@@ -33,19 +40,28 @@ def main() -> None:
     ap.add_argument("--locks", choices=("per-mutex", "atomic"), default="atomic")
     ap.add_argument("--first", type=int, default=1000)
     ap.add_argument("--count", type=int, default=10)
+    ap.add_argument("--property", action="append", default=None,
+                    help="certify only these (default: every property the search did not violate)")
+    ap.add_argument("--solvers", action="store_true",
+                    help="compare the solver set-ups on the closure questions")
     a = ap.parse_args()
     spec = xenonite(robots=a.robots, containers=a.containers).spec
     scn = compile_scenario(replace(spec, options=replace(spec.options, locks=a.locks)))
     system = RelativeTimeSystem(scn)
     exp = explicit.explore_system(system, 100_000, budget=600, max_states=400_000)
-    held = tuple(p for p in PROPERTIES if explicit.first_violation(exp, p) is None)
+    held = tuple(p for p in (a.property or PROPERTIES)
+                 if explicit.first_violation(exp, p) is None)
     print(f"{exp.status}: {exp.graph.number_of_nodes()} classes; not violated: {', '.join(held)}")
     trans = system.trans(0)
     bad_state = z3.Or([bad_or_false(system, n, "state", 0) for n in held])
     bad_step = z3.Or([bad_or_false(system, n, "step", 0) for n in held])
-    nodes = list(exp.graph.nodes)[a.first:a.first + a.count]
-    after = {s: system.state_is(1, s) for s in
-             {v for u in nodes for v in exp.graph.successors(u)}}
+    everything = list(exp.graph.nodes)
+    index = {s: i for i, s in enumerate(everything)}
+    nodes = everything[a.first:a.first + a.count]
+    after = Lazy(lambda i: system.state_is(1, everything[i]))
+    if a.solvers:
+        compare_solvers(system, exp, nodes, index, after, trans)
+        return
     rows = []
     for u in nodes:
         here = system.state_is(0, u)
@@ -56,7 +72,7 @@ def main() -> None:
             return z3_solver(*xs)
         explicit._solver = counting
         t = time.monotonic()
-        closed = explicit._closed_from(system, exp.graph, u, here, trans, after)
+        closed = explicit._closed_from(system, exp.graph, u, here, trans, after, index)
         closure = time.monotonic() - t
         explicit._solver = z3_solver
         t = time.monotonic()
@@ -77,6 +93,35 @@ def main() -> None:
     print(f"medians over {len(rows)} classes: closure {med[0]:.2f} s ({med[1]:g} solves), "
           f"state claims {med[2]:.2f} s, step claims {med[3]:.2f} s "
           f"({med[4]:.2f} s on the closure's solver); closed: {sum(r[5] for r in rows)}")
+
+
+def compare_solvers(system, exp, nodes, index, after, trans) -> None:
+    goals, rows = [], []
+    for u in nodes:
+        here = system.state_is(0, u)
+        nxt = z3.Or([after[index[v]] for v in exp.graph.successors(u)] or [z3.BoolVal(False)])
+        goals.append(z3.Implies(here, nxt))
+        row = []
+        for make in (lambda: z3.SolverFor("QF_BV"), member_solver):
+            s = make()
+            t = time.monotonic()
+            s.add(here, trans, z3.Not(nxt))
+            assert s.check() == z3.unsat
+            row.append(time.monotonic() - t)
+        t = time.monotonic()
+        assert yices_check(z3.And(here, trans, z3.Not(nxt)), None) == "unsat"
+        row.append(time.monotonic() - t)
+        rows.append(row)
+    t = time.monotonic()
+    assert yices_check_condition(Condition("closure", (trans,), tuple(goals)), None) == "unsat"
+    incremental = (time.monotonic() - t) / len(goals)
+    med = [statistics.median(r[i] for r in rows) for i in range(3)]
+    total = [sum(r[i] for r in rows) for i in range(3)]
+    print(f"closure questions of {len(rows)} states, seconds per state (median; total): "
+          f"z3 QF_BV {med[0]:.3f} ({total[0]:.1f}), member_solver {med[1]:.3f} ({total[1]:.1f}), "
+          f"ratio of totals {total[1] / total[0]:.2f}; yices one run per state {med[2]:.3f} "
+          f"({total[2]:.1f}), one incremental run {incremental:.3f} a state "
+          f"({incremental * len(goals):.1f})")
 
 
 z3_solver = explicit._solver

@@ -456,6 +456,8 @@ def _check_engine_options(args: argparse.Namespace) -> None:
                        f"--max-states applies to --engine bfs only ({args.engine} stores no states)")
         _refuse_unless(args.certify_max_states is None,
                        f"--certify-max-states applies to --engine bfs only, not {args.engine}")
+        _refuse_unless(args.workers is None,
+                       f"--workers applies to --engine bfs only, not {args.engine}")
         _refuse_unless(args.reduction == "none",
                        f"--reduction applies to --engine bfs only, not {args.engine}")
         _refuse_unless(args.time_base == "absolute",
@@ -504,7 +506,8 @@ def _run_engine(args: argparse.Namespace, scn: Scenario, props: tuple[str, ...])
                    else args.certify_max_states)
         found = check_explicit(scn, props, args.depth, budget=args.budget, progress=states,
                                max_states=limit, reduction=args.reduction,
-                               time_base=args.time_base, certify_max_states=certify)
+                               time_base=args.time_base, certify_max_states=certify,
+                               workers=args.workers or 1)
         return {v.property: v for v in found}
     if args.engine == "swarm":
         return _run_swarm(args, scn, props)
@@ -812,6 +815,9 @@ def _check_parser(sub) -> None:
     p.add_argument("--certify-max-states", type=_integer(1), default=None,
                    help="bfs only: certify a closed set of at most this many states (default "
                         f"{CERTIFY_MAX_STATES}; its cost per state is measured in docs/results.md)")
+    p.add_argument("--workers", type=_integer(1), default=None,
+                   help="bfs only: processes that certify a closed set, each a part of its "
+                        "states (default 1)")
     p.add_argument("--reduction", choices=("none", "sleep"), default="none",
                    help="bfs only: sleep: partial-order reduction by sleep sets (proofs/por.py): "
                         "the same states and verdicts at the same depths from fewer transitions; "
@@ -911,7 +917,7 @@ def _certify_closed_set(args: argparse.Namespace, doc: dict, src: str) -> int:
     def progress(done: int, total: int, seconds: float, solver: str) -> None:
         print(f"certifying ({solver}) {done}/{total} states  {seconds:7.1f} s", file=sys.stderr,
               flush=True)
-    check_closed_set(system, cert, args.timeout, progress, src)
+    check_closed_set(system, cert, args.timeout, progress, src, args.workers)
     for line in cert.readable():
         print(f"  {line}")
     return _certified(name, cert.checks, cert.confirmed)
@@ -921,6 +927,9 @@ def _other_parsers(sub) -> None:
     p = sub.add_parser("certify", help="re-check a stored proof certificate with z3 and yices")
     p.add_argument("file")
     p.add_argument("--timeout", type=_seconds, default=600.0, help="seconds per solver query")
+    p.add_argument("--workers", type=_integer(1), default=1,
+                   help="processes that check a closed set, each a part of its members "
+                        "(default 1; an invariant is checked in one)")
     p.set_defaults(func=cmd_certify)
     p = sub.add_parser("replay", help="replay an ITF trace on the executive")
     p.add_argument("file")

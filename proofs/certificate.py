@@ -56,6 +56,27 @@ def shift(system: UnboundedSystem, term: z3.ExprRef, src: int, dst: int) -> z3.E
     return z3.substitute(term, *pairs)
 
 
+class Renaming:
+    """`shift(system, ·, src, dst)` prepared once: z3.substitute checks every pair in Python
+    on every call, which on Xenonite's 900 variables costs more than the substitution."""
+
+    def __init__(self, system: UnboundedSystem, src: int, dst: int) -> None:
+        self.pairs = list(zip(system.vars_of(src), system.vars_of(dst)))
+        self.pairs += list(zip(system.vars_of(src + 1), system.vars_of(dst + 1)))
+        self.pairs += list(zip(system.step_vars(src), system.step_vars(dst)))
+        n = len(self.pairs)
+        self._n = n
+        self._from = (z3.Ast * n)(*[a.as_ast() for a, _ in self.pairs])
+        self._to = (z3.Ast * n)(*[b.as_ast() for _, b in self.pairs])
+
+    def __call__(self, term: z3.ExprRef) -> z3.ExprRef:
+        if not self._n:
+            return term
+        ctx = term.ctx
+        return z3.z3._to_expr_ref(z3.Z3_substitute(ctx.ref(), term.as_ast(), self._n, self._from,
+                                                self._to), ctx)
+
+
 def _false_if_none(x: z3.BoolRef | None) -> z3.BoolRef:
     return z3.BoolVal(False) if x is None else x
 
@@ -238,6 +259,66 @@ def yices_check_condition(cond: Condition, timeout_s: float | None) -> str:
     return next((a for a in answers if a != "unsat"), "unsat")
 
 
+CHUNK_GOALS = 64
+"""`yices_check_goals` asks at most this many goals in one incremental run."""
+SLOW_GOAL_S = 0.3
+"""... and gives a run this long per goal (plus PARSE_S) before it asks them one at a time."""
+PARSE_S = 5.0
+
+
+def yices_check_goals(cond: Condition, timeout_s: float | None) -> str:
+    """`yices_check_condition` for a condition with one goal per member of a closed set
+    (proofs/closed_set.py): incremental runs of CHUNK_GOALS goals; a run slower than
+    SLOW_GOAL_S a goal is given up, and from then on every goal is its own query.  Yices
+    substitutes a member's constants into T only outside incremental mode; on Xenonite 2 × 2
+    (atomic locks, relative time classes 4000–4099) a goal took 1.8 s incremental and 0.1–1.2 s
+    on its own, where on the first classes incremental runs took 0.04 s a goal."""
+    alone = False
+    goals = list(cond.goals)
+    for lo in range(0, len(goals), CHUNK_GOALS):
+        chunk = goals[lo:lo + CHUNK_GOALS]
+        if not alone:
+            limit = PARSE_S + SLOW_GOAL_S * len(chunk)
+            capped = timeout_s is not None and timeout_s <= limit
+            answer = yices_check_condition(Condition(cond.label, cond.premises, tuple(chunk)),
+                                           timeout_s if capped else limit)
+            if answer == "unsat":
+                continue
+            if capped or answer != "unknown (timeout)":
+                return answer
+            alone = True
+        header = _Header(cond.premises)
+        for goal in chunk:
+            answer = _yices_answer(_run_yices(header.script(z3.Not(goal)), [], timeout_s))
+            if answer != "unsat":
+                return answer
+    return "unsat"
+
+
+class _Header:
+    """The premises as SMT-LIB2, written once for many one-goal scripts."""
+
+    def __init__(self, premises: Sequence[z3.BoolRef]) -> None:
+        s = z3.Solver()
+        s.add(*premises)
+        lines = s.to_smt2().replace("(check-sat)\n", "").rstrip("\n").splitlines()
+        self.declared = {line for line in lines if line.startswith("(declare-")}
+        self.text = "(set-logic QF_BV)\n" + "\n".join(lines) + "\n"
+
+    def script(self, query: z3.BoolRef) -> str:
+        """The premises and `query`, with its declarations the premises lack."""
+        s = z3.Solver()
+        s.add(query)
+        lines = s.to_smt2().replace("(check-sat)\n", "").rstrip("\n").splitlines()
+        own = [line for line in lines if line not in self.declared
+               and not line.startswith(("(set-info", "; "))]
+        return self.text + "\n".join(own) + "\n(check-sat)\n"
+
+
+def _yices_answer(answers: list[str] | str) -> str:
+    return answers if isinstance(answers, str) else answers[-1]
+
+
 def _run_yices(script: str, flags: list[str], timeout_s: float | None) -> list[str] | str:
     exe = shutil.which(SECOND_SOLVER)
     if exe is None:
@@ -329,7 +410,7 @@ class CertificateRejected(PromisecheckError):
     """A stored certificate does not check (it says which condition, which solver)."""
 
 
-__all__ = ["Certificate", "check_certificate", "conditions", "shift", "write_certificate",
+__all__ = ["Certificate", "check_certificate", "conditions", "shift", "Renaming", "write_certificate",
            "read_invariant", "read_assertions", "CertificateRejected", "UnboundedSystem",
            "smt2_script", "Condition", "condition_smt2"]
 

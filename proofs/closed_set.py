@@ -11,8 +11,11 @@ With I = P₁ ∨ … ∨ Pₙ the conditions are those of any inductive invaria
 
 — asked one member at a time: the successor lists only choose the questions (a wrong list
 makes a condition fail, never pass).  `check_closed_set` asks every question of a fresh z3
-QF_BV solver, then of Yices 2 (one incremental run per condition); the set counts only when
-both say unsat throughout.
+solver (`member_solver`), then of Yices 2 (incremental runs of a few dozen members, or one
+run per member where those are slow: proofs/certificate.py `yices_check_goals`); the set
+counts only when both say unsat throughout.  The questions of different members are
+independent, so with `workers` > 1 consecutive parts of the set are asked in forked
+processes (`in_parts`; `check --workers`, `certify --workers`).
 
 The file (`check --certificates DIR` writes DIR/PROPERTY.cert.json, `promisecheck certify FILE`
 re-checks it) holds the members as SMT-LIB2 over state 0's variable names, the successor
@@ -23,20 +26,24 @@ needed to check it.
 from __future__ import annotations
 
 import json
+import multiprocessing as mp
+import queue
+import signal
 import time
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import z3
 
-from promisecheck.model.errors import InputError
+from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.proofs.certificate import (
     Condition,
+    Renaming,
     read_assertions,
-    shift,
     yices_check_condition,
+    yices_check_goals,
 )
 from promisecheck.proofs.verdict import INTERRUPT_REASONS
 
@@ -45,29 +52,30 @@ KIND = "closed-set"
 
 @dataclass
 class ClosedSetCertificate:
-    """`members_smt2`: one assert per member, in order; `nexts[u]`: the indices of the members
-    u's successors lie in; `init`: the member the initial state is in (None: the initial
-    predicate is asked against the whole set); `system`: {"system": "plain", "max_now": m} or
-    {"system": "horizon", "horizon": h}, plus "monitors"."""
+    """`member_texts()`: SMT-LIB2 scripts whose asserts, in order, are the members (one script,
+    or one per part when processes certified the set in parts); `nexts[u]`: the indices of the
+    members u's successors lie in; `init`: the member the initial state is in (None: the
+    initial predicate is asked against the whole set); `system`: {"system": "plain",
+    "max_now": m} or {"system": "horizon", "horizon": h}, plus "monitors"."""
     properties: tuple[str, ...]
     engine: str
-    members_z: bytes
-    """The members' SMT-LIB2 text, zlib-compressed (a verdict crosses processes with it)."""
+    members_z: tuple[bytes, ...]
+    """The members' SMT-LIB2 texts, zlib-compressed (a verdict crosses processes with them)."""
     nexts: list[list[int]]
     init: int | None
     system: dict
     checks: dict[str, str] = field(default_factory=dict)
 
     @classmethod
-    def of(cls, properties: tuple[str, ...], engine: str, text: str, nexts: list[list[int]],
-           init: int | None, system: dict, checks: dict[str, str] | None = None
-           ) -> "ClosedSetCertificate":
-        return cls(properties, engine, zlib.compress(text.encode(), 1), nexts, init, system,
-                   dict(checks or {}))
+    def of(cls, properties: tuple[str, ...], engine: str, texts: str | Sequence[str],
+           nexts: list[list[int]], init: int | None, system: dict,
+           checks: dict[str, str] | None = None) -> "ClosedSetCertificate":
+        texts = [texts] if isinstance(texts, str) else list(texts)
+        return cls(properties, engine, tuple(zlib.compress(t.encode(), 1) for t in texts), nexts,
+                   init, system, dict(checks or {}))
 
-    @property
-    def members_smt2(self) -> str:
-        return zlib.decompress(self.members_z).decode()
+    def member_texts(self) -> list[str]:
+        return [zlib.decompress(z).decode() for z in self.members_z]
 
     @property
     def confirmed(self) -> bool:
@@ -134,36 +142,61 @@ def describe_system(system: Any) -> dict | None:
 
 def check_closed_set(system: Any, cert: ClosedSetCertificate, timeout_s: float | None = 600.0,
                      progress: Callable[[int, int, float, str], None] | None = None,
-                     source: str = "certificate") -> ClosedSetCertificate:
+                     source: str = "certificate", workers: int = 1) -> ClosedSetCertificate:
     """Ask z3, then Yices 2, every condition of the module docstring for every property of
     `cert`; `cert.checks` records each solver's worst answer.  `timeout_s` bounds each z3
-    query and each Yices run."""
-    members = read_assertions(system, cert.members_smt2, source)
+    query and each Yices run.  `workers` > 1: the members are split into that many parts,
+    each checked by both solvers in its own process (`in_parts`)."""
+    members = [m for text in cert.member_texts() for m in read_assertions(system, text, source)]
     if len(members) != cert.size:
         raise InputError(f"{len(members)} members for {cert.size} successor lists", source=source)
     bad = [j for nx in cert.nexts for j in nx if not (isinstance(j, int) and 0 <= j < cert.size)]
     if bad or (cert.init is not None and not 0 <= cert.init < cert.size):
         raise InputError(f"a member index out of range 0..{cert.size - 1}", source=source)
-    began = time.monotonic()
-    after = [shift(system, p, 0, 1) for p in members]
+    rename = Renaming(system, 0, 1)
+    after = Lazy(lambda v: rename(members[v]))
     init, trans = system.init(), system.trans(0)
     start_is = members[cert.init] if cert.init is not None else z3.Or(members)
-    bads_state = z3.Or([_bad(system, n, "state") for n in cert.properties])
-    bads_step = z3.Or([_bad(system, n, "step") for n in cert.properties])
-    cert.checks["z3"] = _z3_pass(members, after, cert.nexts, init, start_is, trans, bads_state,
-                                 bads_step, timeout_s, progress)
-    conds = closed_set_conditions(members, after, cert.nexts, init, start_is, trans, bads_state,
-                                  bads_step)
-    if progress:
-        progress(cert.size, cert.size, time.monotonic() - began, "yices")
-    worst = "unsat"
-    for cond in conds:
-        answer = yices_check_condition(cond, timeout_s)
-        if answer != "unsat":
-            worst = f"{answer} on {cond.label}"
-            break
-    cert.checks["yices"] = worst
+    bad_state = z3.Or([_bad(system, n, "state") for n in cert.properties])
+    bad_step = z3.Or([_bad(system, n, "step") for n in cert.properties])
+    z3_first = _ask(timeout_s, init, z3.Not(start_is))
+    yices_first = yices_check_condition(Condition("init ⇒ I", (init,), (start_is,)), timeout_s)
+
+    def part(lo: int, hi: int, report: Callable[[int, str], None]) -> tuple[str, str]:
+        answer = _z3_part(members, after, cert.nexts, lo, hi, trans, bad_state, bad_step,
+                          timeout_s, report)
+        if report:
+            report(hi - lo, "yices")
+        conds = closed_set_conditions(members[lo:hi], after, cert.nexts[lo:hi], trans,
+                                      bad_state, bad_step)
+        return answer, next((f"{a} on {c.label}" for c in conds
+                             if (a := yices_check_goals(c, timeout_s)) != "unsat"), "unsat")
+
+    try:
+        parts = in_parts(cert.size, workers, part, _reporting(progress, cert.size))
+    except PartFailed as exc:
+        cert.checks.update(z3=f"error: {exc}", yices=f"error: {exc}")
+        return cert
+    cert.checks["z3"] = _worst([_on(z3_first, "init ⇒ I")] + [z for z, _ in parts])
+    cert.checks["yices"] = _worst([_on(yices_first, "init ⇒ I")] + [y for _, y in parts])
     return cert
+
+
+def _on(answer: str, label: str) -> str:
+    return answer if answer == "unsat" else f"{answer} on {label}"
+
+
+def _worst(answers: list[str]) -> str:
+    """The first answer that is not unsat ("unsat" itself when all are)."""
+    return next((a for a in answers if a != "unsat"), "unsat")
+
+
+def _reporting(progress: Callable[[int, int, float, str], None] | None, n: int
+               ) -> Callable[[int, str], None] | None:
+    if progress is None:
+        return None
+    began = time.monotonic()
+    return lambda done, solver: progress(done, n, time.monotonic() - began, solver)
 
 
 def _bad(system: Any, name: str, kind: str) -> z3.BoolRef:
@@ -171,42 +204,146 @@ def _bad(system: Any, name: str, kind: str) -> z3.BoolRef:
     return z3.BoolVal(False) if b is None else b
 
 
-def closed_set_conditions(members, after, nexts, init, start_is, trans, bad_state, bad_step
+class Lazy:
+    """A list-like of terms made on first use (`after[v]`: member v renamed to state 1);
+    a process that checks a part of a closed set makes only the ones its part needs."""
+
+    def __init__(self, make: Callable[[int], z3.BoolRef]) -> None:
+        self.make, self.made = make, {}
+
+    def __getitem__(self, i: int) -> z3.BoolRef:
+        got = self.made.get(i)
+        if got is None:
+            got = self.made[i] = self.make(i)
+        return got
+
+
+def closed_set_conditions(members: Sequence[z3.BoolRef], after: Any, nexts: Sequence[list[int]],
+                          trans: z3.BoolRef, bad_state: z3.BoolRef, bad_step: z3.BoolRef
                           ) -> list[Condition]:
-    """The conditions with one goal per member (what Yices 2 is asked)."""
-    return [Condition("init ⇒ I", (init,), (start_is,)),
-            Condition("I ∧ T ⇒ I′", (trans,),
-                      tuple(z3.Implies(p, z3.Or([after[v] for v in nx] or [z3.BoolVal(False)]))
-                            for p, nx in zip(members, nexts))),
-            Condition("I ⇒ P (state claims)", (), tuple(z3.Implies(p, z3.Not(bad_state))
-                                                       for p in members)),
-            Condition("I ∧ T ⇒ P (step claims)", (trans,),
-                      tuple(z3.Implies(p, z3.Not(bad_step)) for p in members))]
+    """The conditions with one goal per member of `members` (what Yices 2 is asked; `nexts`
+    are the same members' successor lists, `after[v]` member v over state 1).  A claim that
+    is False (the properties have none of that kind) asks nothing.  The initial condition,
+    init ⇒ I, is asked on its own."""
+    conds = [Condition("I ∧ T ⇒ I′", (trans,),
+                       tuple(z3.Implies(p, z3.Or([after[v] for v in nx] or [z3.BoolVal(False)]))
+                             for p, nx in zip(members, nexts)))]
+    if not z3.is_false(bad_state):
+        conds.append(Condition("I ⇒ P (state claims)", (),
+                               tuple(z3.Implies(p, z3.Not(bad_state)) for p in members)))
+    if not z3.is_false(bad_step):
+        conds.append(Condition("I ∧ T ⇒ P (step claims)", (trans,),
+                               tuple(z3.Implies(p, z3.Not(bad_step)) for p in members)))
+    return [c for c in conds if c.goals]
 
 
-def _z3_pass(members, after, nexts, init, start_is, trans, bad_state, bad_step,
-             timeout_s, progress) -> str:
-    """"unsat" when z3 refutes every per-member question, else its first other answer."""
-    first = _ask(timeout_s, init, z3.Not(start_is))
-    if first != "unsat":
-        return f"{first} on init ⇒ I"
-    start = last = time.monotonic()
-    for u, p in enumerate(members):
-        if progress and time.monotonic() - last > 5.0:
+def _z3_part(members, after, nexts, lo, hi, trans, bad_state, bad_step, timeout_s, report
+             ) -> str:
+    """"unsat" when z3 refutes every question of members lo..hi-1, else its first other
+    answer."""
+    last = time.monotonic()
+    for u in range(lo, hi):
+        if report and time.monotonic() - last > REPORT_S:
             last = time.monotonic()
-            progress(u, len(members), last - start, "z3")
+            report(u - lo, "z3")
+        p = members[u]
         closure = z3.Not(z3.Or([after[v] for v in nexts[u]])) if nexts[u] else z3.BoolVal(True)
         for label, query in (("I ∧ T ⇒ I′", (p, trans, closure)),
                              ("I ⇒ P (state claims)", (p, bad_state)),
                              ("I ∧ T ⇒ P (step claims)", (p, trans, bad_step))):
+            if z3.is_false(query[-1]):
+                continue
             answer = _ask(timeout_s, *query)
             if answer != "unsat":
                 return f"{answer} on {label} (member {u})"
     return "unsat"
 
 
+# ---------------------------------------------------------------------------- processes
+REPORT_S = 5.0
+"""Seconds between the progress reports of a part."""
+MIN_PART = 50
+"""No part is smaller than this many members: a process costs about a second to start."""
+
+
+class PartFailed(PromisecheckError):
+    """A process checking a part of a closed set ended without its answer (it says how)."""
+
+
+def in_parts(n: int, workers: int, part: Callable[[int, int, Callable[[int, str], None] | None], Any],
+             report: Callable[[int, str], None] | None = None) -> list[Any]:
+    """`part(lo, hi, report)` for consecutive ranges lo..hi-1 covering 0..n-1, in order.
+
+    With one worker (or fewer than 2 × MIN_PART members) in this process; else each range in
+    a forked process, so every z3 term built so far is there without pickling (what crosses
+    back is the part's answer, which must pickle).  Consecutive ranges, because the search's
+    order puts a state's successors near it, and a part makes only the successor terms it
+    uses (`Lazy`).  `report(done, solver)` hears the members done in all parts together.
+    Ctrl-C stops every process (KeyboardInterrupt); a process that dies or raises is a
+    PartFailed."""
+    workers = max(1, min(workers, n // MIN_PART))
+    if workers == 1:
+        return [part(0, n, report)]
+    bounds = [(n * w // workers, n * (w + 1) // workers) for w in range(workers)]
+    ctx = mp.get_context("fork")
+    out: mp.Queue = ctx.Queue()
+    procs = [ctx.Process(target=_part_process, args=(part, lo, hi, w, out), daemon=True)
+             for w, (lo, hi) in enumerate(bounds)]
+    done, solver = [0] * workers, ["z3"] * workers
+    results: dict[int, Any] = {}
+    quiet: dict[int, int] = {}
+    try:
+        for p in procs:
+            p.start()
+        while len(results) < workers:
+            try:
+                what, w, value = out.get(timeout=1.0)
+            except queue.Empty:
+                for w, p in enumerate(procs):        # dead, and nothing came after: failed
+                    if w not in results and p.exitcode is not None:
+                        quiet[w] = quiet.get(w, 0) + 1
+                        if quiet[w] > 2:
+                            raise PartFailed(f"the process checking members {bounds[w][0]}.."
+                                             f"{bounds[w][1] - 1} ended (exit code "
+                                             f"{p.exitcode}) without an answer") from None
+                continue
+            if what == "progress":
+                done[w], solver[w] = value
+                if report:
+                    report(sum(done), "z3" if "z3" in solver else "yices")
+            elif what == "error":
+                raise PartFailed(f"checking members {bounds[w][0]}..{bounds[w][1] - 1}: {value}")
+            else:
+                results[w] = value
+    finally:
+        for p in procs:
+            if p.pid is not None and p.is_alive():
+                p.terminate()
+            if p.pid is not None:
+                p.join(5)
+    return [results[w] for w in range(workers)]
+
+
+def _part_process(part, lo: int, hi: int, w: int, out: mp.Queue) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)      # Ctrl-C is the parent's to handle
+    try:
+        value = part(lo, hi, lambda done, solver: out.put(("progress", w, (done, solver))))
+    except BaseException as exc:                     # reported, never a traceback here
+        out.put(("error", w, f"{type(exc).__name__}: {exc}"))
+        return
+    out.put(("done", w, value))
+
+
+def member_solver() -> z3.Solver:
+    """A fresh z3 solver for one question about one member: a member fixes nearly every
+    variable, so propagating its values and solving its equalities before bit-blasting is
+    what the question needs; z3's general QF_BV set-up does more.  Measured on 8 classes of
+    Xenonite 2 × 2 (atomic locks) with `python benchmarks/certify_cost.py --solvers`."""
+    return z3.Then("propagate-values", "solve-eqs", "bit-blast", "sat").solver()
+
+
 def _ask(timeout_s: float | None, *assertions: z3.BoolRef) -> str:
-    s = z3.SolverFor("QF_BV")
+    s = member_solver()
     if timeout_s is not None:
         s.set("timeout", max(1, int(timeout_s * 1000)))
     s.add(*assertions)
@@ -225,29 +362,35 @@ def write_closed_set(path: str | Path, cert: ClosedSetCertificate, name: str,
     out = Path(path)
     if out.exists():
         raise InputError("exists; refusing to overwrite it", source=str(out))
+    texts = cert.member_texts()
     doc = {"format": "promisecheck-certificate", "kind": KIND, "property": name,
            "engine": cert.engine, "scenario_args": scenario_args, "checks": cert.checks,
            "system": cert.system, "init": cert.init, "successors": cert.nexts,
-           "members_smt2": cert.members_smt2, "readable": cert.readable()}
+           "members_smt2": texts[0] if len(texts) == 1 else texts, "readable": cert.readable()}
     out.write_text(json.dumps(doc, indent=1))
     return out
 
 
 def read_closed_set(doc: dict, name: str, source: str) -> ClosedSetCertificate:
-    """The certificate in a parsed file (its format already checked)."""
-    nexts, text, init = doc.get("successors"), doc.get("members_smt2"), doc.get("init")
+    """The certificate in a parsed file (its format already checked).  `members_smt2` is one
+    SMT-LIB2 script, or a list of them whose asserts are the members in order."""
+    nexts, texts, init = doc.get("successors"), doc.get("members_smt2"), doc.get("init")
     if not (isinstance(nexts, list) and nexts and all(isinstance(x, list) for x in nexts)):
         raise InputError("#successors must be a non-empty list of lists of member indices",
                          source=source)
-    if not isinstance(text, str):
-        raise InputError("#members_smt2 must be SMT-LIB2 text", source=source)
+    if isinstance(texts, str):
+        texts = [texts]
+    if not (isinstance(texts, list) and texts and all(isinstance(t, str) for t in texts)):
+        raise InputError("#members_smt2 must be SMT-LIB2 text or a list of SMT-LIB2 texts",
+                         source=source)
     if init is not None and (not isinstance(init, int) or isinstance(init, bool)):
         raise InputError("#init must be a member index or null", source=source)
     system = doc.get("system")
     if not isinstance(system, dict):
         raise InputError("#system must be an object", source=source)
-    return ClosedSetCertificate.of((name,), str(doc.get("engine")), text, nexts, init, system)
+    return ClosedSetCertificate.of((name,), str(doc.get("engine")), texts, nexts, init, system)
 
 
 __all__ = ["ClosedSetCertificate", "check_closed_set", "closed_set_conditions", "closed_set_system",
-           "describe_system", "members_smt2", "write_closed_set", "read_closed_set", "KIND"]
+           "describe_system", "members_smt2", "write_closed_set", "read_closed_set", "KIND",
+           "Lazy", "in_parts", "PartFailed"]

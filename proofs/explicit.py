@@ -44,11 +44,20 @@ from promisecheck.encodings.transition import Encoding
 from promisecheck.model.errors import InputError, PromisecheckError
 from promisecheck.model.scenario import Scenario
 from promisecheck.model.state import State, Step
-from promisecheck.proofs.certificate import yices_check_condition
+from promisecheck.proofs.certificate import (
+    Condition,
+    Renaming,
+    yices_check_condition,
+    yices_check_goals,
+)
 from promisecheck.proofs.closed_set import (
     ClosedSetCertificate,
+    Lazy,
+    PartFailed,
     closed_set_conditions,
     describe_system,
+    in_parts,
+    member_solver,
     members_smt2,
 )
 from promisecheck.proofs.por import REDUCTIONS, require_independence, sleep_level
@@ -377,7 +386,8 @@ def check_explicit(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, dept
                    max_states: int = DEFAULT_MAX_STATES, budget: float | None = None,
                    progress: Callable[[BfsProgress | CertifyProgress], None] | None = None,
                    certify_max_states: int = CERTIFY_MAX_STATES,
-                   reduction: str = "none", time_base: str = "absolute") -> list[Verdict]:
+                   reduction: str = "none", time_base: str = "absolute",
+                   workers: int = 1) -> list[Verdict]:
     """Check each property on every state and transition within `depth` steps (BMC's depth):
     one Verdict per property, in the order given.  `reduction="sleep"`: sleep sets
     (proofs/por.py), the same verdicts at the same depths from fewer transitions.
@@ -387,7 +397,8 @@ def check_explicit(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, dept
     violations are rebuilt on the executive and replayed, its proofs certified over every
     state up to the encoding's horizon; what it leaves between (no violation within `depth`
     levels, or a closed set the certificate refuses) rests on the abstraction alone, so it
-    is "unknown", never "no counterexample up to depth"."""
+    is "unknown", never "no counterexample up to depth".  `workers`: processes that certify
+    a closed set (`certify_closed`)."""
     if time_base not in TIME_BASES:
         raise InputError(f"unknown time base {time_base!r}; expected one of "
                          f"{', '.join(TIME_BASES)}", source="check_explicit")
@@ -395,25 +406,27 @@ def check_explicit(scn: Scenario, properties: tuple[str, ...] = PROPERTIES, dept
         from promisecheck.proofs.timeshift import RelativeTimeSystem
         return check_explicit_system(RelativeTimeSystem(scn), properties, depth,
                                      max_states=max_states, budget=budget, progress=progress,
-                                     certify_max_states=certify_max_states, reduction=reduction)
+                                     certify_max_states=certify_max_states, reduction=reduction,
+                                     workers=workers)
     return check_explicit_system(ScenarioSystem(scn, horizon_for_depth(scn, depth)), properties,
                                  depth, max_states=max_states,
                                  budget=budget, progress=progress,
-                                 certify_max_states=certify_max_states, reduction=reduction)
+                                 certify_max_states=certify_max_states, reduction=reduction,
+                                 workers=workers)
 
 
 def check_explicit_system(system: ExplicitSystem, properties: tuple[str, ...], depth: int = 20,
                           *, max_states: int = DEFAULT_MAX_STATES, budget: float | None = None,
                           progress: Callable[[BfsProgress | CertifyProgress], None] | None = None,
                           certify_max_states: int = CERTIFY_MAX_STATES,
-                          reduction: str = "none") -> list[Verdict]:
+                          reduction: str = "none", workers: int = 1) -> list[Verdict]:
     """`check_explicit` on any explicit system; "proved" needs a system that is symbolic too
     (proofs/system.py), otherwise a search that exhausts the states ends as "no counterexample
     up to depth"."""
     exp = explore_system(system, depth, max_states=max_states, budget=budget, progress=progress,
                          reduction=reduction, properties=properties)
     try:
-        return verdicts_of(exp, properties, certify_max_states, progress)
+        return verdicts_of(exp, properties, certify_max_states, progress, workers)
     except KeyboardInterrupt:
         return [Verdict(name, UNKNOWN, exp.reached, INTERRUPTED, seconds=exp.seconds)
                 for name in properties]
@@ -421,14 +434,15 @@ def check_explicit_system(system: ExplicitSystem, properties: tuple[str, ...], d
 
 def verdicts_of(exp: Exploration, properties: tuple[str, ...] = PROPERTIES,
                 certify_max_states: int = CERTIFY_MAX_STATES,
-                progress: Callable[[CertifyProgress], None] | None = None) -> list[Verdict]:
+                progress: Callable[[CertifyProgress], None] | None = None,
+                workers: int = 1) -> list[Verdict]:
     """The verdicts an exploration supports: violated (minimal depth, replayed trace), proved
     (exhausted and certified), no counterexample up to its depth, or unknown (it stopped early)."""
     hits = {name: exp.hits[name] if name in exp.hits else first_violation(exp, name)
             for name in properties}
     held = tuple(name for name, hit in hits.items() if hit is None)
     try:
-        certified = (certify_closed(exp, held, certify_max_states, progress)
+        certified = (certify_closed(exp, held, certify_max_states, progress, workers)
                      if exp.status == EXHAUSTED and held else {})
     except KeyboardInterrupt:
         exp.status, exp.reason = STOPPED_BY_INTERRUPT, f"{INTERRUPTED} while certifying"
@@ -502,8 +516,8 @@ def _not_violated(exp: Exploration, name: str, failed: str | None) -> Verdict:
 # ============================================================================ certificate
 def certify_closed(exp: Exploration, names: tuple[str, ...],
                    max_states: int = CERTIFY_MAX_STATES,
-                   progress: Callable[[CertifyProgress], None] | None = None
-                   ) -> dict[str, str | None]:
+                   progress: Callable[[CertifyProgress], None] | None = None,
+                   workers: int = 1) -> dict[str, str | None]:
     """Re-check "proved" on the z3 encoding, independently of the executive.  With
     I(v) = ∨ over the visited states s of (v = s) (`system.state_is`), the certificate is that
     init ∧ ¬I(0) and I(0) ∧ T(0) ∧ ¬I(1) are unsat (I holds initially and is closed under the
@@ -515,73 +529,128 @@ def certify_closed(exp: Exploration, names: tuple[str, ...],
     successors in the graph to start with.  That implies the query with ¬I(1).  Where z3 finds
     a model, its next state is decoded; if it is a visited state too, it joins S and z3 is
     asked again, else the set is not closed.  The graph only chooses the questions; every
-    answer is z3's, then Yices 2's (`_yices_closed`)."""
+    answer is z3's, then Yices 2's (`_yices_part`).  `workers` > 1: the states are split into
+    that many parts, each asked of both solvers in its own process (proofs/closed_set.py
+    `in_parts`)."""
     n = exp.graph.number_of_nodes()
     if n > max_states:
         return dict.fromkeys(names, f"{n} states are too many to certify (limit {max_states})")
     system = exp.system
     if not hasattr(system, "state_is"):
         return dict.fromkeys(names, "the system has no symbolic side to certify it")
+    nodes = list(exp.graph.nodes)
+    index = {s: i for i, s in enumerate(nodes)}
     try:
         init, trans = system.init(), system.trans(0)
-        member = {s: system.state_is(0, s) for s in exp.graph.nodes}
-        after = {s: system.state_is(1, s) for s in exp.graph.nodes}
+        member = Lazy(lambda i: system.state_is(0, nodes[i]))
+        after = _renamed(system, member, nodes)
+        init_member = index.get(exp.init)
+        start_is = member[init_member] if init_member is not None else z3.BoolVal(False)
     except Unsupported as exc:
         return dict.fromkeys(names, f"the encoding does not cover this scenario ({exc})")
-    start_is = member.get(exp.init, z3.BoolVal(False))
-    init_member = exp.init if exp.init in member else None
     if _refuted("", _solver(init), z3.Not(start_is)):
-        start_is, init_member = z3.Or(list(member.values())), None
+        start_is, init_member = z3.Or([member[i] for i in range(n)]), None
         closed = _refuted("init ⇒ I", _solver(init), z3.Not(start_is))
         if closed:
             return dict.fromkeys(names, closed)
+    first = yices_check_condition(Condition("init ⇒ I", (init,), (start_is,)), None)
+    if first != "unsat":
+        return dict.fromkeys(names, f"init ⇒ I is not confirmed by the second solver, yices "
+                                    f"({first})")
     bad_states = {name: bad_or_false(system, name, "state", 0) for name in names}
     bad_steps = {name: bad_or_false(system, name, "step", 0) for name in names}
-    out: dict[str, str | None] = dict.fromkeys(names)
-    nexts: dict = {}
-    start = last = time.monotonic()
-    for done, (u, here) in enumerate(member.items()):
-        if progress and time.monotonic() - last > CERTIFY_REPORT_S:
-            last = time.monotonic()
-            progress(CertifyProgress(done, n, last - start))
-        found = _closed_from(system, exp.graph, u, here, trans, after)
-        if isinstance(found, str):
-            return dict.fromkeys(names, f"I ∧ T ⇒ I′ is not confirmed by z3 ({found}), from "
-                                 f"a state at depth {exp.graph.nodes[u].get('depth')}")
-        nexts[u] = found
-        for label, bads, context in (("I ⇒ P (state claims)", bad_states, (here,)),
-                                     ("I ∧ T ⇒ P (step claims)", bad_steps, (here, trans))):
-            open_ = [name for name in names if out[name] is None]
-            if open_ and _refuted("", _solver(*context), z3.Or([bads[n] for n in open_])):
-                for name in open_:
-                    out[name] = _refuted(label, _solver(*context), bads[name])
-    held = [name for name in names if out[name] is None]
-    if held:
+    start = time.monotonic()
+
+    def part(lo: int, hi: int, report) -> dict:
+        return _certify_part(exp, nodes, index, member, after, lo, hi, trans, names,
+                             bad_states, bad_steps, report)
+
+    def reporting(done: int, solver: str) -> None:
         if progress:
-            progress(CertifyProgress(n, n, time.monotonic() - start, "yices"))
-        second = _yices_closed(member, after, nexts, init, start_is, trans,
-                               z3.Or([bad_states[n] for n in held]),
-                               z3.Or([bad_steps[n] for n in held]))
-        if second:
-            out.update(dict.fromkeys(held, second))
+            progress(CertifyProgress(done, n, time.monotonic() - start, solver))
+    try:
+        parts = in_parts(n, workers, part, reporting)
+    except PartFailed as exc:
+        return dict.fromkeys(names, f"not certified: {exc}")
+    except Unsupported as exc:
+        return dict.fromkeys(names, f"the encoding does not cover this scenario ({exc})")
+    out: dict[str, str | None] = dict.fromkeys(names)
+    for got in parts:
+        if got["closure"] is not None:
+            return dict.fromkeys(names, got["closure"])
+        for name, why in got["failed"].items():
+            if out[name] is None:
+                out[name] = why
     held = [name for name in names if out[name] is None]
     if held:
-        exp.certificate = _stored(exp, member, nexts, tuple(held), init_member)
+        exp.certificate = _stored(exp, [t for got in parts for t in got["texts"]],
+                                  [nx for got in parts for nx in got["nexts"]], tuple(held),
+                                  init_member)
     return out
 
 
-def _stored(exp: Exploration, member: dict, nexts: dict, held: tuple[str, ...], init
-            ) -> ClosedSetCertificate | None:
+def _renamed(system: Any, member: Lazy, nodes: list) -> Lazy:
+    """The members over state 1: renamed from state 0 where the system lists its variables
+    (a prepared substitution, far cheaper than building the predicate again), else built."""
+    symbolic = getattr(system, "symbolic", system)
+    if not hasattr(symbolic, "vars_of"):
+        return Lazy(lambda i: system.state_is(1, nodes[i]))
+    rename = Renaming(symbolic, 0, 1)
+    return Lazy(lambda i: rename(member[i]))
+
+
+def _certify_part(exp: Exploration, nodes: list, index: dict, member: Lazy, after: Lazy,
+                  lo: int, hi: int, trans: z3.BoolRef, names: tuple[str, ...],
+                  bad_states: dict, bad_steps: dict, report) -> dict:
+    """`certify_closed`'s questions for the visited states lo..hi-1: z3's, then Yices 2's.
+    What comes back (from another process, when there are parts) is plain data: "closure"
+    (why the set is not closed from one of these states, or None), "failed" (property → why
+    a claim is not confirmed), "nexts" (per state, the indices of its confirmed successors)
+    and "texts" (the members as SMT-LIB2)."""
+    system = exp.system
+    failed: dict[str, str] = {}
+    nexts: list[list[int]] = []
+    last = time.monotonic()
+    for i in range(lo, hi):
+        if report and time.monotonic() - last > CERTIFY_REPORT_S:
+            last = time.monotonic()
+            report(i - lo, "z3")
+        u, here = nodes[i], member[i]
+        found = _closed_from(system, exp.graph, u, here, trans, after, index)
+        if isinstance(found, str):
+            return {"closure": f"I ∧ T ⇒ I′ is not confirmed by z3 ({found}), from a state at "
+                               f"depth {exp.graph.nodes[u].get('depth')}"}
+        nexts.append(found)
+        for label, bads, context in (("I ⇒ P (state claims)", bad_states, (here,)),
+                                     ("I ∧ T ⇒ P (step claims)", bad_steps, (here, trans))):
+            open_ = [name for name in names if name not in failed and not z3.is_false(bads[name])]
+            if open_ and _refuted("", _solver(*context), z3.Or([bads[n] for n in open_])):
+                for name in open_:
+                    why = _refuted(label, _solver(*context), bads[name])
+                    if why:
+                        failed[name] = why
+    if report:
+        report(hi - lo, "yices")
+    held = [name for name in names if name not in failed]
+    if held:
+        second = _yices_part([member[i] for i in range(lo, hi)], after, nexts, trans,
+                             z3.Or([bad_states[n] for n in held]),
+                             z3.Or([bad_steps[n] for n in held]))
+        if second:
+            failed.update(dict.fromkeys(held, second))
+    return {"closure": None, "failed": failed, "nexts": nexts,
+            "texts": [members_smt2([member[i] for i in range(lo, hi)])]}
+
+
+def _stored(exp: Exploration, texts: list[str], nexts: list[list[int]], held: tuple[str, ...],
+            init: int | None) -> ClosedSetCertificate | None:
     """The confirmed closed set as a certificate a file can hold (proofs/closed_set.py);
     None for a system not built from a scenario (nothing could rebuild it from a file)."""
     desc = describe_system(getattr(exp.system, "symbolic", exp.system))
     if desc is None:
         return None
-    order = {s: i for i, s in enumerate(member)}
     engine = "bfs-relative" if getattr(exp.system, "abstraction", None) else "bfs"
-    return ClosedSetCertificate.of(held, engine, members_smt2(list(member.values())),
-                                   [[order[v] for v in nexts[u]] for u in member],
-                                   None if init is None else order[init], desc,
+    return ClosedSetCertificate.of(held, engine, texts, nexts, init, desc,
                                    {"z3": "unsat", "yices": "unsat"})
 
 
@@ -591,10 +660,11 @@ closure query before the certificate gives up."""
 
 
 def _closed_from(system, graph: nx.DiGraph, u, here: z3.BoolRef, trans: z3.BoolRef,
-                 after: dict) -> list | str:
-    """The visited states T leads to from the class of u, as z3 confirms: u's graph
-    successors, plus those z3's models show (each decoded and found visited); or why not."""
-    allowed = list(graph.successors(u))
+                 after: Lazy, index: dict) -> list[int] | str:
+    """The visited states T leads to from the class of u, as z3 confirms (their indices):
+    u's graph successors, plus those z3's models show (each decoded and found visited); or
+    why not."""
+    allowed = [index[v] for v in graph.successors(u)]
     decode = getattr(system, "visited_state", None)
     for _ in range(EXTRA_SUCCESSORS + 1):
         solver = _solver(here, trans, z3.Not(z3.Or([after[v] for v in allowed]))
@@ -607,34 +677,30 @@ def _closed_from(system, graph: nx.DiGraph, u, here: z3.BoolRef, trans: z3.BoolR
                 raise KeyboardInterrupt
             return f"unknown: {solver.reason_unknown()}"
         nxt = decode(solver.model(), 1) if decode else None
-        if nxt is None or nxt not in after or nxt in allowed:
+        if nxt is None or nxt not in index or index[nxt] in allowed:
             return "sat: a next state outside the visited set"
-        allowed.append(nxt)
+        allowed.append(index[nxt])
     return f"sat: more than {EXTRA_SUCCESSORS} next states beyond the graph's"
 
 
-def _yices_closed(member: dict, after: dict, nexts: dict, init: z3.BoolRef,
-                  start_is: z3.BoolRef, trans: z3.BoolRef, bad_state: z3.BoolRef,
-                  bad_step: z3.BoolRef) -> str | None:
-    """The same certificate, asked of the second solver (Yices 2, proofs/certificate.py) as
+def _yices_part(members: list[z3.BoolRef], after: Lazy, nexts: list[list[int]],
+                trans: z3.BoolRef, bad_state: z3.BoolRef, bad_step: z3.BoolRef) -> str | None:
+    """The same questions, asked of the second solver (Yices 2, proofs/certificate.py) as
     the verification conditions of proofs/closed_set.py with one goal per visited state u —
     u ⇒ one of the states z3 confirmed next, u ⇒ no bad state, u ∧ T ⇒ no bad step — each
     condition in one incremental run.  None when Yices answers unsat throughout."""
-    order = {s: i for i, s in enumerate(member)}
-    conds = closed_set_conditions(list(member.values()), [after[s] for s in member],
-                                  [[order[v] for v in nexts[u]] for u in member], init,
-                                  start_is, trans, bad_state, bad_step)
-    for cond in conds:
-        answer = yices_check_condition(cond, None)
+    for cond in closed_set_conditions(members, after, nexts, trans, bad_state, bad_step):
+        answer = yices_check_goals(cond, None)
         if answer != "unsat":
             return f"{cond.label} is not confirmed by the second solver, yices ({answer})"
     return None
 
 
 def _solver(*assertions: z3.BoolRef) -> z3.Solver:
-    """A fresh QF_BV solver (one per question: z3 preprocesses a near-constant state far
-    better than an incremental solver does; measured 4 × on bug-lock-kept-on-failure)."""
-    solver = z3.SolverFor("QF_BV")
+    """A fresh solver per question (z3 preprocesses a near-constant state far better than an
+    incremental solver does; measured 4 × on bug-lock-kept-on-failure), set up for one
+    member's questions (proofs/closed_set.py `member_solver`)."""
+    solver = member_solver()
     solver.add(*assertions)
     return solver
 

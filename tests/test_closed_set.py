@@ -124,3 +124,54 @@ def test_certify_max_states_bounds_the_certificate(capsys) -> None:
     assert "but not proved: 34 states are too many to certify (limit 10)" in out, out
     assert main(["check", "scenario3", "--engine", "bmc", "--certify-max-states", "10"]) == 3
     assert "--certify-max-states applies to --engine bfs only" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- in parts
+def test_parts_in_processes_certify_what_one_process_certifies(monkeypatch) -> None:
+    """`--workers 2`: the same verdicts and the same closed set as one process; a link
+    dropped in the second part is refused there, by both solvers."""
+    from promisecheck.proofs import closed_set
+    monkeypatch.setattr(closed_set, "MIN_PART", 5)
+    scn, one = _proved("scenario3", depth=40)
+    _, two = _proved("scenario3", depth=40, workers=2)
+    assert {n: v.status for n, v in two.items()} == {n: v.status for n, v in one.items()}
+    a, b = one["deadlock_freedom"].certificate, two["deadlock_freedom"].certificate
+    assert (a.nexts, a.init, a.size) == (b.nexts, b.init, b.size) and len(b.members_z) == 2
+    fresh = copy.deepcopy(b)
+    fresh.checks = {}
+    assert check_closed_set(closed_set_system(b.system, scn), fresh, workers=2).checks == {
+        "z3": "unsat", "yices": "unsat"}
+    cut = copy.deepcopy(b)
+    u = max(i for i, nx in enumerate(cut.nexts) if nx)
+    assert u >= cut.size // 2
+    cut.nexts[u] = cut.nexts[u][1:]
+    cut.checks = {}
+    checks = check_closed_set(closed_set_system(b.system, scn), cut, workers=2).checks
+    assert checks["z3"].startswith("sat on I ∧ T ⇒ I′") and f"(member {u})" in checks["z3"], checks
+    assert checks["yices"].startswith("sat on I ∧ T ⇒ I′"), checks
+
+
+def _part_raises(lo, hi, report):
+    if lo:
+        raise ValueError("planted")
+    return lo
+
+
+def _part_dies(lo, hi, report):
+    if lo:
+        import os
+        os._exit(3)
+    return lo
+
+
+def test_a_part_that_fails_or_dies_is_reported_not_lost(monkeypatch) -> None:
+    from promisecheck.proofs import closed_set
+    monkeypatch.setattr(closed_set, "MIN_PART", 1)
+    seen = []
+    assert closed_set.in_parts(9, 3, lambda lo, hi, report: (report(hi - lo, "z3"), (lo, hi))[1],
+                               lambda done, solver: seen.append(done)) == [(0, 3), (3, 6), (6, 9)]
+    assert seen and seen[-1] == 9, seen
+    with pytest.raises(closed_set.PartFailed, match=r"members 1\.\.1: ValueError: planted"):
+        closed_set.in_parts(2, 2, _part_raises)
+    with pytest.raises(closed_set.PartFailed, match=r"members 1\.\.1 ended \(exit code 3\)"):
+        closed_set.in_parts(2, 2, _part_dies)

@@ -316,17 +316,18 @@ def test_certificate_refuses_a_state_set_that_is_not_closed() -> None:
 
 def test_second_solver_refuses_a_state_set_that_is_not_closed() -> None:
     """Yices is asked the same conditions on its own (not only when z3 agreed)."""
-    from promisecheck.proofs.explicit import _yices_closed
+    from promisecheck.proofs.explicit import _yices_part
     exp = explore(_scn("scenario1"), 40)
     system = exp.system
-    init, trans = system.init(), system.trans(0)
+    trans = system.trans(0)
 
     def ask():
-        member = {s: system.state_is(0, s) for s in exp.graph.nodes}
-        after = {s: system.state_is(1, s) for s in exp.graph.nodes}
-        nexts = {u: list(exp.graph.successors(u)) for u in exp.graph.nodes}
-        return _yices_closed(member, after, nexts, init, member[exp.init], trans,
-                             z3.BoolVal(False), z3.BoolVal(False))
+        nodes = list(exp.graph.nodes)
+        index = {s: i for i, s in enumerate(nodes)}
+        member = [system.state_is(0, s) for s in nodes]
+        after = [system.state_is(1, s) for s in nodes]
+        nexts = [[index[v] for v in exp.graph.successors(u)] for u in nodes]
+        return _yices_part(member, after, nexts, trans, z3.BoolVal(False), z3.BoolVal(False))
     assert ask() is None
     exp.graph.remove_node(exp.level(exp.diameter)[0])
     why = ask()
