@@ -20,7 +20,7 @@ import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol, Sequence
+from typing import Any, Callable, Protocol, Sequence
 
 import z3
 
@@ -264,18 +264,25 @@ CHUNK_GOALS = 64
 SLOW_GOAL_S = 0.3
 """... and gives a run this long per goal (plus PARSE_S) before it asks them one at a time."""
 PARSE_S = 5.0
+REPORT_GOALS_S = 5.0
 
 
-def yices_check_goals(cond: Condition, timeout_s: float | None) -> str:
+def yices_check_goals(cond: Condition, timeout_s: float | None,
+                      report: Callable[[int], None] | None = None) -> str:
     """`yices_check_condition` for a condition with one goal per member of a closed set
     (proofs/closed_set.py): incremental runs of CHUNK_GOALS goals; a run slower than
     SLOW_GOAL_S a goal is given up, and from then on every goal is its own query.  Yices
     substitutes a member's constants into T only outside incremental mode; on Xenonite 2 × 2
     (atomic locks, relative time classes 4000–4099) a goal took 1.8 s incremental and 0.1–1.2 s
-    on its own, where on the first classes incremental runs took 0.04 s a goal."""
+    on its own, where on the first classes incremental runs took 0.04 s a goal.
+    `report(done)`: goals answered so far, at most every REPORT_GOALS_S."""
     alone = False
     goals = list(cond.goals)
+    last = time.monotonic()
     for lo in range(0, len(goals), CHUNK_GOALS):
+        if report and time.monotonic() - last > REPORT_GOALS_S:
+            last = time.monotonic()
+            report(lo)
         chunk = goals[lo:lo + CHUNK_GOALS]
         if not alone:
             limit = PARSE_S + SLOW_GOAL_S * len(chunk)
@@ -384,7 +391,7 @@ def read_assertions(system: UnboundedSystem, text: str, source: str) -> list[z3.
         got = z3.parse_smt2_string(text)
     except z3.Z3Exception as exc:
         raise InputError(f"the invariant is not SMT-LIB2: {exc}", source=source) from None
-    consts = {x.get_id(): x for f in got for x in _constants(f)}.values()
+    consts = _constants(list(got))
     stray = sorted(str(x) for x in consts
                    if str(x) not in decls or not decls[str(x)].sort().eq(x.sort()))
     if stray:
@@ -393,8 +400,10 @@ def read_assertions(system: UnboundedSystem, text: str, source: str) -> list[z3.
     return list(got)
 
 
-def _constants(f: z3.ExprRef) -> Sequence[z3.ExprRef]:
-    out, todo, seen = [], [f], set()
+def _constants(fs: list[z3.ExprRef]) -> Sequence[z3.ExprRef]:
+    """The uninterpreted constants of the terms `fs` (a subterm they share is visited once:
+    the members of a closed set share most of theirs)."""
+    out, todo, seen = [], list(fs), set()
     while todo:
         x = todo.pop()
         if x.get_id() in seen:

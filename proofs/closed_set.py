@@ -166,11 +166,14 @@ def check_closed_set(system: Any, cert: ClosedSetCertificate, timeout_s: float |
         answer = _z3_part(members, after, cert.nexts, lo, hi, trans, bad_state, bad_step,
                           timeout_s, report)
         if report:
-            report(hi - lo, "yices")
+            report(0, "yices")
         conds = closed_set_conditions(members[lo:hi], after, cert.nexts[lo:hi], trans,
                                       bad_state, bad_step)
-        return answer, next((f"{a} on {c.label}" for c in conds
-                             if (a := yices_check_goals(c, timeout_s)) != "unsat"), "unsat")
+        for c in conds:
+            a = yices_check_goals(c, timeout_s, report and (lambda done: report(done, "yices")))
+            if a != "unsat":
+                return answer, f"{a} on {c.label}"
+        return answer, "unsat"
 
     try:
         parts = in_parts(cert.size, workers, part, _reporting(progress, cert.size))
@@ -263,7 +266,8 @@ def _z3_part(members, after, nexts, lo, hi, trans, bad_state, bad_step, timeout_
 REPORT_S = 5.0
 """Seconds between the progress reports of a part."""
 MIN_PART = 50
-"""No part is smaller than this many members: a process costs about a second to start."""
+"""No part is smaller than this many members (each part builds the terms it needs anew)."""
+PARTS_PER_WORKER = 4
 
 
 class PartFailed(PromisecheckError):
@@ -274,54 +278,66 @@ def in_parts(n: int, workers: int, part: Callable[[int, int, Callable[[int, str]
              report: Callable[[int, str], None] | None = None) -> list[Any]:
     """`part(lo, hi, report)` for consecutive ranges lo..hi-1 covering 0..n-1, in order.
 
-    With one worker (or fewer than 2 × MIN_PART members) in this process; else each range in
-    a forked process, so every z3 term built so far is there without pickling (what crosses
+    With one worker (or fewer than 2 × MIN_PART members) in this process.  Else the members
+    are cut into PARTS_PER_WORKER ranges per worker, and each range is checked in a forked
+    process, at most `workers` at a time, the next range starting where one ends (on
+    Xenonite the later members cost more than the first; halves left one worker idle for
+    minutes).  Forked, so every z3 term built so far is there without pickling (what crosses
     back is the part's answer, which must pickle).  Consecutive ranges, because the search's
     order puts a state's successors near it, and a part makes only the successor terms it
-    uses (`Lazy`).  `report(done, solver)` hears the members done in all parts together.
-    Ctrl-C stops every process (KeyboardInterrupt); a process that dies or raises is a
-    PartFailed."""
+    uses (`Lazy`).  `report(done, solver)` hears the members the solver has done in all
+    parts together (a part with Yices counts as done by z3).  Ctrl-C stops every
+    process (KeyboardInterrupt); a process that dies or raises is a PartFailed."""
     workers = max(1, min(workers, n // MIN_PART))
     if workers == 1:
         return [part(0, n, report)]
-    bounds = [(n * w // workers, n * (w + 1) // workers) for w in range(workers)]
+    count = max(workers, min(workers * PARTS_PER_WORKER, n // MIN_PART))
+    bounds = [(n * w // count, n * (w + 1) // count) for w in range(count)]
     ctx = mp.get_context("fork")
     out: mp.Queue = ctx.Queue()
     procs = [ctx.Process(target=_part_process, args=(part, lo, hi, w, out), daemon=True)
              for w, (lo, hi) in enumerate(bounds)]
-    done, solver = [0] * workers, ["z3"] * workers
+    z3_done, yices_done = [0] * count, [0] * count
     results: dict[int, Any] = {}
     quiet: dict[int, int] = {}
+    started = 0
     try:
-        for p in procs:
-            p.start()
-        while len(results) < workers:
+        while len(results) < count:
+            while started < count and started - len(results) < workers:
+                procs[started].start()
+                started += 1
             try:
                 what, w, value = out.get(timeout=1.0)
             except queue.Empty:
-                for w, p in enumerate(procs):        # dead, and nothing came after: failed
-                    if w not in results and p.exitcode is not None:
+                for w in range(started):             # dead, and nothing came after: failed
+                    if w not in results and procs[w].exitcode is not None:
                         quiet[w] = quiet.get(w, 0) + 1
                         if quiet[w] > 2:
                             raise PartFailed(f"the process checking members {bounds[w][0]}.."
                                              f"{bounds[w][1] - 1} ended (exit code "
-                                             f"{p.exitcode}) without an answer") from None
+                                             f"{procs[w].exitcode}) without an answer") from None
                 continue
             if what == "progress":
-                done[w], solver[w] = value
+                done, solver = value
+                if solver == "z3":
+                    z3_done[w] = done
+                else:
+                    z3_done[w], yices_done[w] = bounds[w][1] - bounds[w][0], done
                 if report:
-                    report(sum(done), "z3" if "z3" in solver else "yices")
+                    report(sum(z3_done if solver == "z3" else yices_done), solver)
             elif what == "error":
                 raise PartFailed(f"checking members {bounds[w][0]}..{bounds[w][1] - 1}: {value}")
             else:
                 results[w] = value
+                z3_done[w] = yices_done[w] = bounds[w][1] - bounds[w][0]
+                procs[w].join(5)
     finally:
         for p in procs:
             if p.pid is not None and p.is_alive():
                 p.terminate()
             if p.pid is not None:
                 p.join(5)
-    return [results[w] for w in range(workers)]
+    return [results[w] for w in range(count)]
 
 
 def _part_process(part, lo: int, hi: int, w: int, out: mp.Queue) -> None:

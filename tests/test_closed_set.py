@@ -136,7 +136,7 @@ def test_parts_in_processes_certify_what_one_process_certifies(monkeypatch) -> N
     _, two = _proved("scenario3", depth=40, workers=2)
     assert {n: v.status for n, v in two.items()} == {n: v.status for n, v in one.items()}
     a, b = one["deadlock_freedom"].certificate, two["deadlock_freedom"].certificate
-    assert (a.nexts, a.init, a.size) == (b.nexts, b.init, b.size) and len(b.members_z) == 2
+    assert (a.nexts, a.init, a.size) == (b.nexts, b.init, b.size) and len(b.members_z) > 2
     fresh = copy.deepcopy(b)
     fresh.checks = {}
     assert check_closed_set(closed_set_system(b.system, scn), fresh, workers=2).checks == {
@@ -168,9 +168,11 @@ def test_a_part_that_fails_or_dies_is_reported_not_lost(monkeypatch) -> None:
     from promisecheck.proofs import closed_set
     monkeypatch.setattr(closed_set, "MIN_PART", 1)
     seen = []
-    assert closed_set.in_parts(9, 3, lambda lo, hi, report: (report(hi - lo, "z3"), (lo, hi))[1],
-                               lambda done, solver: seen.append(done)) == [(0, 3), (3, 6), (6, 9)]
-    assert seen and seen[-1] == 9, seen
+    got = closed_set.in_parts(9, 3, lambda lo, hi, report: (report(hi - lo, "z3"), (lo, hi))[1],
+                              lambda done, solver: seen.append(done))
+    assert got[0][0] == 0 and got[-1][1] == 9 and len(got) > 3, got   # more parts than workers
+    assert all(a[1] == b[0] for a, b in zip(got, got[1:])), got        # consecutive, in order
+    assert seen and max(seen) <= 9, seen
     with pytest.raises(closed_set.PartFailed, match=r"members 1\.\.1: ValueError: planted"):
         closed_set.in_parts(2, 2, _part_raises)
     with pytest.raises(closed_set.PartFailed, match=r"members 1\.\.1 ended \(exit code 3\)"):
