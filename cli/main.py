@@ -849,6 +849,9 @@ def cmd_certify(args: argparse.Namespace) -> int:
     from promisecheck.proofs.system import HorizonSystem, ScenarioSystem
     src = args.file
     try:
+        size = Path(src).stat().st_size
+        if size > 10_000_000:             # a closed set of Xenonite 2 x 2: 272 MB, a minute
+            print(f"reading {src} ({size / 1e6:.0f} MB)", file=sys.stderr, flush=True)
         doc = json.loads(Path(src).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(f"not a readable certificate: {exc}", source=src) from None
@@ -913,6 +916,7 @@ def _certify_closed_set(args: argparse.Namespace, doc: dict, src: str) -> int:
     if scope_error(name, scn):
         raise InputError(f"#property: {scope_error(name, scn)}", source=src)
     system = closed_set_system(cert.system, scn, src)
+    print(f"parsing {cert.size} members, then asking z3 and yices", file=sys.stderr, flush=True)
 
     def progress(done: int, total: int, seconds: float, solver: str) -> None:
         print(f"certifying ({solver}) {done}/{total} states  {seconds:7.1f} s", file=sys.stderr,

@@ -177,3 +177,27 @@ def test_a_part_that_fails_or_dies_is_reported_not_lost(monkeypatch) -> None:
         closed_set.in_parts(2, 2, _part_raises)
     with pytest.raises(closed_set.PartFailed, match=r"members 1\.\.1 ended \(exit code 3\)"):
         closed_set.in_parts(2, 2, _part_dies)
+
+
+def test_yices_asks_one_goal_at_a_time_once_a_run_of_many_is_slow(monkeypatch) -> None:
+    """A run of many goals past its time (here at once) is given up and each goal is its own
+    query, with the same answers: unsat when every goal follows, else the failing one's."""
+    import z3
+
+    from promisecheck.proofs import certificate
+    from promisecheck.proofs.certificate import Condition, yices_check_goals
+    x, y = z3.BitVecs("x@0 y@1", 8)
+    holds = tuple(y != x + k for k in range(2, 6))
+    fails = holds + (y == x + 2,)
+    premises = (x + 1 == y,)
+    assert yices_check_goals(Condition("c", premises, holds), 60) == "unsat"
+    assert yices_check_goals(Condition("c", premises, fails), 60) == "sat"
+    runs = []
+    real = certificate._run_yices
+    monkeypatch.setattr(certificate, "_run_yices",
+                        lambda script, flags, t: runs.append(flags) or real(script, flags, t))
+    monkeypatch.setattr(certificate, "PARSE_S", 0.0)
+    monkeypatch.setattr(certificate, "SLOW_GOAL_S", 0.0)
+    assert yices_check_goals(Condition("c", premises, holds), None) == "unsat"
+    assert runs == [["--incremental"]] + [[]] * len(holds), runs
+    assert yices_check_goals(Condition("c", premises, fails), None) == "sat"
