@@ -25,7 +25,13 @@ import z3
 
 from promisecheck.model.scenario import compile_scenario
 from promisecheck.proofs import explicit
-from promisecheck.proofs.certificate import Condition, yices_check, yices_check_condition
+from promisecheck.proofs.certificate import (
+    ALONE_FLAGS,
+    Condition,
+    _run_yices,
+    smt2_script,
+    yices_check_condition,
+)
 from promisecheck.proofs.closed_set import Lazy, member_solver
 from promisecheck.proofs.system import bad_or_false
 from promisecheck.proofs.timeshift import RelativeTimeSystem
@@ -108,20 +114,23 @@ def compare_solvers(system, exp, nodes, index, after, trans) -> None:
             s.add(here, trans, z3.Not(nxt))
             assert s.check() == z3.unsat
             row.append(time.monotonic() - t)
-        t = time.monotonic()
-        assert yices_check(z3.And(here, trans, z3.Not(nxt)), None) == "unsat"
-        row.append(time.monotonic() - t)
+        script = smt2_script(z3.And(here, trans, z3.Not(nxt)))
+        for flags in ([], ALONE_FLAGS):
+            t = time.monotonic()
+            assert _run_yices(script, flags, None) == ["unsat"]
+            row.append(time.monotonic() - t)
         rows.append(row)
     t = time.monotonic()
     assert yices_check_condition(Condition("closure", (trans,), tuple(goals)), None) == "unsat"
     incremental = (time.monotonic() - t) / len(goals)
-    med = [statistics.median(r[i] for r in rows) for i in range(3)]
-    total = [sum(r[i] for r in rows) for i in range(3)]
+    med = [statistics.median(r[i] for r in rows) for i in range(4)]
+    total = [sum(r[i] for r in rows) for i in range(4)]
     print(f"closure questions of {len(rows)} states, seconds per state (median; total): "
           f"z3 QF_BV {med[0]:.3f} ({total[0]:.1f}), member_solver {med[1]:.3f} ({total[1]:.1f}), "
           f"ratio of totals {total[1] / total[0]:.2f}; yices one run per state {med[2]:.3f} "
-          f"({total[2]:.1f}), one incremental run {incremental:.3f} a state "
-          f"({incremental * len(goals):.1f})")
+          f"({total[2]:.1f}), the same with {' '.join(ALONE_FLAGS)} {med[3]:.3f} "
+          f"({total[3]:.1f}, ratio {total[3] / total[2]:.2f}), one incremental run "
+          f"{incremental:.3f} a state ({incremental * len(goals):.1f})")
 
 
 z3_solver = explicit._solver

@@ -260,7 +260,12 @@ def yices_check_condition(cond: Condition, timeout_s: float | None) -> str:
 
 
 CHUNK_GOALS = 64
-"""`yices_check_goals` asks at most this many goals in one incremental run."""
+"""`yices_check_goals` asks at most this many goals in one incremental run (the first run
+FIRST_GOALS: on a condition where incremental runs are slow it is the probe)."""
+FIRST_GOALS = 16
+ALONE_FLAGS = ["--delegate=y2sat"]
+"""One goal per run: Yices' own newer SAT solver behind its bit-blaster, which was faster on
+Xenonite's classes (`python benchmarks/certify_cost.py --solvers` measures both)."""
 SLOW_GOAL_S = 0.3
 """... and gives a run this long per goal (plus PARSE_S) before it asks them one at a time."""
 PARSE_S = 5.0
@@ -278,12 +283,15 @@ def yices_check_goals(cond: Condition, timeout_s: float | None,
     `report(done)`: goals answered so far, at most every REPORT_GOALS_S."""
     alone = False
     goals = list(cond.goals)
+    if not goals:
+        return "unsat"
     last = time.monotonic()
-    for lo in range(0, len(goals), CHUNK_GOALS):
+    starts = [0] + list(range(min(FIRST_GOALS, len(goals)), len(goals), CHUNK_GOALS))
+    for lo, hi in zip(starts, starts[1:] + [len(goals)]):
         if report and time.monotonic() - last > REPORT_GOALS_S:
             last = time.monotonic()
             report(lo)
-        chunk = goals[lo:lo + CHUNK_GOALS]
+        chunk = goals[lo:hi]
         if not alone:
             limit = PARSE_S + SLOW_GOAL_S * len(chunk)
             capped = timeout_s is not None and timeout_s <= limit
@@ -296,7 +304,8 @@ def yices_check_goals(cond: Condition, timeout_s: float | None,
             alone = True
         header = _Header(cond.premises)
         for goal in chunk:
-            answer = _yices_answer(_run_yices(header.script(z3.Not(goal)), [], timeout_s))
+            answer = _yices_answer(_run_yices(header.script(z3.Not(goal)), ALONE_FLAGS,
+                                              timeout_s))
             if answer != "unsat":
                 return answer
     return "unsat"

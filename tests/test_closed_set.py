@@ -199,5 +199,5 @@ def test_yices_asks_one_goal_at_a_time_once_a_run_of_many_is_slow(monkeypatch) -
     monkeypatch.setattr(certificate, "PARSE_S", 0.0)
     monkeypatch.setattr(certificate, "SLOW_GOAL_S", 0.0)
     assert yices_check_goals(Condition("c", premises, holds), None) == "unsat"
-    assert runs == [["--incremental"]] + [[]] * len(holds), runs
+    assert runs == [["--incremental"]] + [certificate.ALONE_FLAGS] * len(holds), runs
     assert yices_check_goals(Condition("c", premises, fails), None) == "sat"
