@@ -45,6 +45,7 @@ from promisecheck.proofs.certificate import (
     yices_check_condition,
     yices_check_goals,
 )
+from promisecheck.proofs.processes import stop_processes
 from promisecheck.proofs.verdict import INTERRUPT_REASONS
 
 KIND = "closed-set"
@@ -332,11 +333,7 @@ def in_parts(n: int, workers: int, part: Callable[[int, int, Callable[[int, str]
                 z3_done[w] = yices_done[w] = bounds[w][1] - bounds[w][0]
                 procs[w].join(5)
     finally:
-        for p in procs:
-            if p.pid is not None and p.is_alive():
-                p.terminate()
-            if p.pid is not None:
-                p.join(5)
+        stop_processes(procs)
     return [results[w] for w in range(count)]
 
 

@@ -25,6 +25,7 @@ from typing import Callable
 
 from promisecheck.model.scenario import Scenario
 from promisecheck.proofs.certificate import Certificate, invariant_smt2, read_invariant
+from promisecheck.proofs.processes import stop_processes
 from promisecheck.proofs.system import ScenarioSystem
 from promisecheck.proofs.verdict import (
     HOLDS_TO_DEPTH,
@@ -146,11 +147,7 @@ def portfolio(scn: Scenario, props: tuple[str, ...], depth: int, budget: float |
                 Verdict(n, UNKNOWN, max([v.depth for v in got[n].values()] + [0]), INTERRUPTED)
                 for n in props}
     finally:
-        for j in jobs:
-            if j.pid is not None and j.is_alive():
-                j.terminate()
-            if j.pid is not None:
-                j.join(5)
+        stop_processes(jobs)
     return {n: _best(n, got[n]) for n in props}
 
 
