@@ -259,29 +259,30 @@ def yices_check_condition(cond: Condition, timeout_s: float | None) -> str:
     return next((a for a in answers if a != "unsat"), "unsat")
 
 
-CHUNK_GOALS = 64
-"""`yices_check_goals` asks at most this many goals in one incremental run (the first run
-FIRST_GOALS: on a condition where incremental runs are slow it is the probe)."""
 FIRST_GOALS = 16
+"""`yices_check_goals` asks this many goals in its first incremental run (the probe) ..."""
+CHUNK_GOALS = 64
+"""... and at most this many in each later one ..."""
+SLOW_GOAL_S = 0.3
+PARSE_S = 5.0
+"""... and gives a run PARSE_S plus SLOW_GOAL_S a goal before it asks them one at a time."""
 ALONE_FLAGS = ["--delegate=y2sat"]
 """One goal per run: Yices' own newer SAT solver behind its bit-blaster, which was faster on
 Xenonite's classes (`python benchmarks/certify_cost.py --solvers` measures both)."""
-SLOW_GOAL_S = 0.3
-"""... and gives a run this long per goal (plus PARSE_S) before it asks them one at a time."""
-PARSE_S = 5.0
 REPORT_GOALS_S = 5.0
 
 
 def yices_check_goals(cond: Condition, timeout_s: float | None,
                       report: Callable[[int], None] | None = None) -> str:
     """`yices_check_condition` for a condition with one goal per member of a closed set
-    (proofs/closed_set.py): incremental runs of CHUNK_GOALS goals; a run slower than
-    SLOW_GOAL_S a goal is given up, and from then on every goal is its own query.  Yices
+    (proofs/closed_set.py): incremental runs of FIRST_GOALS, then CHUNK_GOALS goals; a run
+    slower than SLOW_GOAL_S a goal is given up, and from then on every goal is its own query
+    (ALONE_FLAGS).  Yices
     substitutes a member's constants into T only outside incremental mode; on Xenonite 2 × 2
     (atomic locks, relative time classes 4000–4099) a goal took 1.8 s incremental and 0.1–1.2 s
     on its own, where on the first classes incremental runs took 0.04 s a goal.
     `report(done)`: goals answered so far, at most every REPORT_GOALS_S."""
-    alone = False
+    header: _Header | None = None           # set once every goal is its own query
     goals = list(cond.goals)
     if not goals:
         return "unsat"
@@ -292,7 +293,7 @@ def yices_check_goals(cond: Condition, timeout_s: float | None,
             last = time.monotonic()
             report(lo)
         chunk = goals[lo:hi]
-        if not alone:
+        if header is None:
             limit = PARSE_S + SLOW_GOAL_S * len(chunk)
             capped = timeout_s is not None and timeout_s <= limit
             answer = yices_check_condition(Condition(cond.label, cond.premises, tuple(chunk)),
@@ -301,8 +302,7 @@ def yices_check_goals(cond: Condition, timeout_s: float | None,
                 continue
             if capped or answer != "unknown (timeout)":
                 return answer
-            alone = True
-        header = _Header(cond.premises)
+            header = _Header(cond.premises)
         for goal in chunk:
             answer = _yices_answer(_run_yices(header.script(z3.Not(goal)), ALONE_FLAGS,
                                               timeout_s))
