@@ -279,8 +279,9 @@ def yices_check_goals(cond: Condition, timeout_s: float | None,
     slower than SLOW_GOAL_S a goal is given up, and from then on every goal is its own query
     (ALONE_FLAGS).  Yices
     substitutes a member's constants into T only outside incremental mode; on Xenonite 2 × 2
-    (atomic locks, relative time classes 4000–4099) a goal took 1.8 s incremental and 0.1–1.2 s
-    on its own, where on the first classes incremental runs took 0.04 s a goal.
+    (atomic locks, 40 relative time classes from 4000, `python benchmarks/certify_cost.py
+    --solvers --first 4000 --count 40`) a goal took 2.05 s incremental and 0.30 s on its own,
+    where from class 1000 it took 0.070 s and 0.082 s.
     `report(done)`: goals answered so far, at most every REPORT_GOALS_S."""
     header: _Header | None = None           # set once every goal is its own query
     goals = list(cond.goals)
