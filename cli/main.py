@@ -11,11 +11,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import ctypes
+import gzip
 import json
 import math
 import statistics
 import sys
 import time
+import zlib
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -852,8 +854,11 @@ def cmd_certify(args: argparse.Namespace) -> int:
         size = Path(src).stat().st_size
         if size > 10_000_000:             # a closed set of Xenonite 2 x 2: 272 MB, a minute
             print(f"reading {src} ({size / 1e6:.0f} MB)", file=sys.stderr, flush=True)
-        doc = json.loads(Path(src).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        data = Path(src).read_bytes()
+        if data[:2] == b"\x1f\x8b":       # gzip: that closed set is 52 MB by gzip -1
+            data = gzip.decompress(data)
+        doc = json.loads(data.decode("utf-8"))
+    except (OSError, EOFError, zlib.error, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(f"not a readable certificate: {exc}", source=src) from None
     if not (isinstance(doc, dict) and doc.get("format") == "promisecheck-certificate"):
         raise InputError("not a promisecheck certificate (expected format "

@@ -201,3 +201,22 @@ def test_yices_asks_one_goal_at_a_time_once_a_run_of_many_is_slow(monkeypatch) -
     assert yices_check_goals(Condition("c", premises, holds), None) == "unsat"
     assert runs == [["--incremental"]] + [certificate.ALONE_FLAGS] * len(holds), runs
     assert yices_check_goals(Condition("c", premises, fails), None) == "sat"
+
+
+def test_certify_reads_a_gzip_compressed_file(tmp_path, capsys) -> None:
+    """A large closed set compresses well (Xenonite 2 × 2: 272 MB, 52 MB by gzip -1), so
+    `certify` reads the file compressed too; a damaged one is an input error."""
+    import gzip
+    assert main(["check", "scenario3", "--engine", "bfs", "--property", "lifecycle_legal",
+                 "--certificates", str(tmp_path)]) == 0
+    capsys.readouterr()
+    raw = (tmp_path / "lifecycle_legal.cert.json").read_bytes()
+    packed = tmp_path / "lifecycle_legal.cert.json.gz"
+    packed.write_bytes(gzip.compress(raw))
+    assert main(["certify", str(packed)]) == 0
+    assert "re-checked: proved" in capsys.readouterr().out
+    cut = tmp_path / "cut.json.gz"
+    cut.write_bytes(packed.read_bytes()[:len(packed.read_bytes()) // 2])
+    assert main(["certify", str(cut)]) == 3
+    err = capsys.readouterr().err
+    assert "not a readable certificate" in err and str(cut) in err and "Traceback" not in err
