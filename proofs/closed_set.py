@@ -163,7 +163,7 @@ def check_closed_set(system: Any, cert: ClosedSetCertificate, timeout_s: float |
     z3_first = _ask(timeout_s, init, z3.Not(start_is))
     yices_first = yices_check_condition(Condition("init ⇒ I", (init,), (start_is,)), timeout_s)
 
-    def part(lo: int, hi: int, report: Callable[[int, str], None]) -> tuple[str, str]:
+    def part(lo: int, hi: int, report: Callable[[int, str], None] | None) -> tuple[str, str]:
         answer = _z3_part(members, after, cert.nexts, lo, hi, trans, bad_state, bad_step,
                           timeout_s, report)
         if report:
@@ -350,8 +350,9 @@ def _part_process(part, lo: int, hi: int, w: int, out: mp.Queue) -> None:
 def member_solver() -> z3.Solver:
     """A fresh z3 solver for one question about one member: a member fixes nearly every
     variable, so propagating its values and solving its equalities before bit-blasting is
-    what the question needs; z3's general QF_BV set-up does more.  Measured on 8 classes of
-    Xenonite 2 × 2 (atomic locks) with `python benchmarks/certify_cost.py --solvers`."""
+    what the question needs; z3's general QF_BV set-up does more.  On Xenonite 2 × 2 (atomic
+    locks), `python benchmarks/certify_cost.py --solvers --first 1000 --count 40` and
+    `--first 4000`: 0.55 and 0.67 of QF_BV's time over 40 closure questions each."""
     return z3.Then("propagate-values", "solve-eqs", "bit-blast", "sat").solver()
 
 
