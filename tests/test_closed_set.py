@@ -179,28 +179,89 @@ def test_a_part_that_fails_or_dies_is_reported_not_lost(monkeypatch) -> None:
         closed_set.in_parts(2, 2, _part_dies)
 
 
-def test_yices_asks_one_goal_at_a_time_once_a_run_of_many_is_slow(monkeypatch) -> None:
-    """A run of many goals past its time (here at once) is given up and each goal is its own
-    query, with the same answers: unsat when every goal follows, else the failing one's."""
+def _goals():
     import z3
+    x, y = z3.BitVecs("x@0 y@1", 8)
+    holds = tuple(y != x + k for k in range(2, 40))
+    return (x + 1 == y,), holds, holds[:30] + (y == x + 2,) + holds[30:]
 
+
+def test_yices_answers_the_same_whichever_way_it_asks(monkeypatch) -> None:
+    """Goals asked in incremental runs, or one per run where those are slower than asking
+    alone, get the same answers: unsat when every goal follows, else the failing one's."""
     from promisecheck.proofs import certificate
     from promisecheck.proofs.certificate import Condition, yices_check_goals
-    x, y = z3.BitVecs("x@0 y@1", 8)
-    holds = tuple(y != x + k for k in range(2, 6))
-    fails = holds + (y == x + 2,)
-    premises = (x + 1 == y,)
+    premises, holds, fails = _goals()
+    monkeypatch.setattr(certificate, "ALONE_SAMPLE", 2)
+    monkeypatch.setattr(certificate, "FIRST_GOALS", 4)
+    monkeypatch.setattr(certificate, "CHUNK_GOALS", 8)
+    runs: list[tuple[str, int]] = []
+    real_run, real_stream = certificate._run_yices, certificate._stream_yices
+    monkeypatch.setattr(certificate, "_run_yices", lambda script, flags, t: runs.append(
+        ("alone", 1)) or real_run(script, flags, t))
+    monkeypatch.setattr(certificate, "_stream_yices", lambda script, flags, n, d: runs.append(
+        ("incremental", n)) or real_stream(script, flags, n, d))
+    monkeypatch.setattr(certificate, "SLACK", 1e6)      # incremental never stopped
     assert yices_check_goals(Condition("c", premises, holds), 60) == "unsat"
+    assert sum(n for way, n in runs if way == "incremental") == len(holds) - 2, runs
     assert yices_check_goals(Condition("c", premises, fails), 60) == "sat"
-    runs = []
-    real = certificate._run_yices
-    monkeypatch.setattr(certificate, "_run_yices",
-                        lambda script, flags, t: runs.append(flags) or real(script, flags, t))
-    monkeypatch.setattr(certificate, "PARSE_S", 0.0)
-    monkeypatch.setattr(certificate, "SLOW_GOAL_S", 0.0)
+    runs.clear()
+    monkeypatch.setattr(certificate, "SLACK", 0.0)      # every incremental run out of time
     assert yices_check_goals(Condition("c", premises, holds), None) == "unsat"
-    assert runs == [["--incremental"]] + [certificate.ALONE_FLAGS] * len(holds), runs
+    assert runs.count(("alone", 1)) == len(holds), runs
+    assert ("incremental", 4) in runs and ("incremental", 8) in runs, runs
     assert yices_check_goals(Condition("c", premises, fails), None) == "sat"
+
+
+def test_yices_keeps_what_a_stopped_run_answered(monkeypatch) -> None:
+    """A run stopped at its time keeps the goals it had answered; the rest are asked alone,
+    and a failing goal among them is still found."""
+    from promisecheck.proofs import certificate
+    from promisecheck.proofs.certificate import Condition, yices_check_goals
+    premises, holds, fails = _goals()
+    asked_alone: list[int] = []
+    real_run = certificate._run_yices
+    monkeypatch.setattr(certificate, "_run_yices", lambda script, flags, t: asked_alone.append(
+        1) or real_run(script, flags, t))
+    monkeypatch.setattr(certificate, "ALONE_SAMPLE", 2)
+    streamed: list[int] = []
+    monkeypatch.setattr(certificate, "_stream_yices", lambda script, flags, n, d: (
+        streamed.append(n) or ["unsat"] * 3, "timeout"))   # 3 answers, then out of time
+    assert yices_check_goals(Condition("c", premises, holds), None) == "unsat"
+    assert streamed and 3 * len(streamed) + len(asked_alone) == len(holds), (streamed,
+                                                                             asked_alone)
+    assert yices_check_goals(Condition("c", premises, fails), None) == "sat"
+    monkeypatch.setattr(certificate, "_stream_yices", lambda script, flags, n, d: (
+        ["unsat", "sat"], None))
+    assert yices_check_goals(Condition("c", premises, holds), None) == "sat"
+
+
+def test_a_yices_run_past_its_time_is_stopped_with_its_answers(tmp_path, monkeypatch) -> None:
+    """`_stream_yices` reads answers as they come and stops the run at its deadline; what the
+    solver said before that is kept, and a reply that is no answer is an error."""
+    import time
+
+    from promisecheck.proofs import certificate
+    slow = tmp_path / "slow-solver"
+    slow.write_text("#!/bin/sh\ncat > /dev/null\necho unsat\necho unsat\nexec sleep 30\n")
+    slow.chmod(0o755)
+    monkeypatch.setattr(certificate, "SECOND_SOLVER", str(slow))
+    t = time.monotonic()
+    assert certificate._stream_yices("(check-sat)", [], 5, time.monotonic() + 1.0) == (
+        ["unsat", "unsat"], "timeout")
+    assert time.monotonic() - t < 10
+    broken = tmp_path / "broken-solver"
+    broken.write_text("#!/bin/sh\ncat > /dev/null\necho unsat\necho '(error \"x\")'\n")
+    broken.chmod(0o755)
+    monkeypatch.setattr(certificate, "SECOND_SOLVER", str(broken))
+    answers, why = certificate._stream_yices("(check-sat)", [], 5, time.monotonic() + 30)
+    assert answers == ["unsat"] and why.startswith("error: (error"), why
+    short = tmp_path / "short-solver"
+    short.write_text("#!/bin/sh\ncat > /dev/null\necho unsat\n")
+    short.chmod(0o755)
+    monkeypatch.setattr(certificate, "SECOND_SOLVER", str(short))
+    answers, why = certificate._stream_yices("(check-sat)", [], 3, time.monotonic() + 30)
+    assert answers == ["unsat"] and "ended after 1 of 3" in why, why
 
 
 def test_certify_reads_a_gzip_compressed_file(tmp_path, capsys) -> None:
