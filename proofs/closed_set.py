@@ -268,7 +268,10 @@ REPORT_S = 5.0
 """Seconds between the progress reports of a part."""
 MIN_PART = 50
 """No part is smaller than this many members (each part builds the terms it needs anew)."""
-PARTS_PER_WORKER = 4
+PARTS_PER_WORKER = 8
+"""Ranges per worker: the smaller the last one, the shorter the time one worker waits for
+the other (Xenonite 2 × 2, atomic locks: 4 ranges 10 min 54 s, 8 ranges with the last
+first 10 min 11 s, one run each, docs/results.md)."""
 
 
 class PartFailed(PromisecheckError):
@@ -281,14 +284,15 @@ def in_parts(n: int, workers: int, part: Callable[[int, int, Callable[[int, str]
 
     With one worker (or fewer than 2 × MIN_PART members) in this process.  Else the members
     are cut into PARTS_PER_WORKER ranges per worker, and each range is checked in a forked
-    process, at most `workers` at a time, the next range starting where one ends (on
-    Xenonite the later members cost more than the first; halves left one worker idle for
-    minutes).  Forked, so every z3 term built so far is there without pickling (what crosses
-    back is the part's answer, which must pickle).  Consecutive ranges, because the search's
-    order puts a state's successors near it, and a part makes only the successor terms it
-    uses (`Lazy`).  `report(done, solver)` hears the members the solver has done in all
-    parts together (a part with Yices counts as done by z3).  Ctrl-C stops every
-    process (KeyboardInterrupt); a process that dies or raises is a PartFailed."""
+    process, at most `workers` at a time, the last range first and the next one starting
+    where one ends (on Xenonite the later members cost more than the first: halves left one
+    worker idle for minutes, and so did the costliest ranges started last).  Forked, so every
+    z3 term built so far is there without pickling (what crosses back is the part's answer,
+    which must pickle).  Consecutive ranges, because the search's order puts a state's
+    successors near it, and a part makes only the successor terms it uses (`Lazy`).
+    `report(done, solver)` hears the members the solver has done in all parts together (a
+    part with Yices counts as done by z3).  Ctrl-C stops every process (KeyboardInterrupt);
+    a process that dies or raises is a PartFailed."""
     workers = max(1, min(workers, n // MIN_PART))
     if workers == 1:
         return [part(0, n, report)]
@@ -301,16 +305,17 @@ def in_parts(n: int, workers: int, part: Callable[[int, int, Callable[[int, str]
     z3_done, yices_done = [0] * count, [0] * count
     results: dict[int, Any] = {}
     quiet: dict[int, int] = {}
+    order = list(reversed(range(count)))     # the costlier last ranges first: a short tail
     started = 0
     try:
         while len(results) < count:
             while started < count and started - len(results) < workers:
-                procs[started].start()
+                procs[order[started]].start()
                 started += 1
             try:
                 what, w, value = out.get(timeout=1.0)
             except queue.Empty:
-                for w in range(started):             # dead, and nothing came after: failed
+                for w in order[:started]:            # dead, and nothing came after: failed
                     if w not in results and procs[w].exitcode is not None:
                         quiet[w] = quiet.get(w, 0) + 1
                         if quiet[w] > 2:
