@@ -212,6 +212,7 @@ class StateVars:
         self.cache: dict = {}
         self._vars: dict[str, z3.ExprRef] = {}
         self._ids: dict[int, str] = {}
+        self._objects: dict[int, str] = {}   # by Python id: the variables live as long as this
         scn, w = lay.scn, lay.w
         agents = range(len(scn.agents))
         self.now = self._bv("now", w.time)
@@ -272,6 +273,7 @@ class StateVars:
             raise EncodingError(f"state variable {name} declared twice")
         self._vars[name] = var
         self._ids[var.get_id()] = name
+        self._objects[id(var)] = name
         return var
 
     def all_vars(self) -> dict[str, z3.ExprRef]:
@@ -280,6 +282,9 @@ class StateVars:
 
     def name_of(self, var: z3.ExprRef) -> str:
         """The base name of one of this state's variables; EncodingError for anything else."""
+        name = self._objects.get(id(var))
+        if name is not None and self._vars[name] is var:    # the declared object itself
+            return name
         name = self._ids.get(var.get_id()) if isinstance(var, z3.ExprRef) else None
         if name is None:
             raise EncodingError(f"{var} is not a variable of state {self.i}")
@@ -519,10 +524,11 @@ _CONSTANTS: dict[tuple[int, int], z3.ExprRef] = {}
 
 def coerce_cached(var: z3.ExprRef, value: object) -> z3.ExprRef:
     """`coerce`, with the constants of the main context kept (a state predicate uses few)."""
-    if isinstance(value, bool) or not isinstance(value, int) or z3.is_bool(var) \
-            or var.ctx is not z3.main_ctx():
+    if not isinstance(value, int) or var.ctx is not z3.main_ctx():
         return coerce(var, value)
-    key = (value, var.size())
+    if z3.is_bool(var) != isinstance(value, bool):
+        return coerce(var, value)           # its error
+    key = (value, -1) if isinstance(value, bool) else (value, var.size())
     got = _CONSTANTS.get(key)
     if got is None:
         got = _CONSTANTS[key] = coerce(var, value)
