@@ -1,7 +1,7 @@
 """Where a closed set's certificate spends its time, per visited state (proofs/explicit.py).
 
     python benchmarks/certify_cost.py [--robots 2] [--containers 2] [--locks atomic]
-                                      [--first 1000] [--count 10] [--property P]
+                                      [--first 1000] [--count 10] [--stride 1] [--property P]
                                       [--solvers]
 
 Runs the search with times relative to now on Xenonite (Apr-2022) until it closes, then for
@@ -26,7 +26,6 @@ import z3
 from promisecheck.model.scenario import compile_scenario
 from promisecheck.proofs import explicit
 from promisecheck.proofs.certificate import (
-    ALONE_FLAGS,
     Condition,
     _run_yices,
     smt2_script,
@@ -46,6 +45,8 @@ def main() -> None:
     ap.add_argument("--locks", choices=("per-mutex", "atomic"), default="atomic")
     ap.add_argument("--first", type=int, default=1000)
     ap.add_argument("--count", type=int, default=10)
+    ap.add_argument("--stride", type=int, default=1,
+                    help="take every STRIDE-th visited state from --first on")
     ap.add_argument("--property", action="append", default=None,
                     help="certify only these (default: every property the search did not violate)")
     ap.add_argument("--solvers", action="store_true",
@@ -63,7 +64,7 @@ def main() -> None:
     bad_step = z3.Or([bad_or_false(system, n, "step", 0) for n in held])
     everything = list(exp.graph.nodes)
     index = {s: i for i, s in enumerate(everything)}
-    nodes = everything[a.first:a.first + a.count]
+    nodes = everything[a.first:a.first + a.count * a.stride:a.stride]
     after = Lazy(lambda i: system.state_is(1, everything[i]))
     if a.solvers:
         compare_solvers(system, exp, nodes, index, after, trans)
@@ -115,7 +116,7 @@ def compare_solvers(system, exp, nodes, index, after, trans) -> None:
             assert s.check() == z3.unsat
             row.append(time.monotonic() - t)
         script = smt2_script(z3.And(here, trans, z3.Not(nxt)))
-        for flags in ([], ALONE_FLAGS):
+        for flags in ([], DELEGATE):
             t = time.monotonic()
             assert _run_yices(script, flags, None) == ["unsat"]
             row.append(time.monotonic() - t)
@@ -128,12 +129,14 @@ def compare_solvers(system, exp, nodes, index, after, trans) -> None:
     print(f"closure questions of {len(rows)} states, seconds per state (median; total): "
           f"z3 QF_BV {med[0]:.3f} ({total[0]:.1f}), member_solver {med[1]:.3f} ({total[1]:.1f}), "
           f"ratio of totals {total[1] / total[0]:.2f}; yices one run per state {med[2]:.3f} "
-          f"({total[2]:.1f}), the same with {' '.join(ALONE_FLAGS)} {med[3]:.3f} "
+          f"({total[2]:.1f}), the same with {' '.join(DELEGATE)} {med[3]:.3f} "
           f"({total[3]:.1f}, ratio {total[3] / total[2]:.2f}), one incremental run "
           f"{incremental:.3f} a state ({incremental * len(goals):.1f})")
 
 
 z3_solver = explicit._solver
+DELEGATE = ["--delegate=y2sat"]
+"""Yices' newer SAT solver, against its default (proofs/certificate.py ALONE_FLAGS)."""
 
 
 if __name__ == "__main__":
