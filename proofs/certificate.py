@@ -270,14 +270,14 @@ CHUNK_GOALS = 64
 ALONE_SAMPLE = 8
 """Goals asked one per run before an incremental run, to measure what a goal costs alone."""
 SLACK = 1.0
-"""An incremental run may take SLACK × what its goals cost alone (the latest sample's mean);
+"""An incremental run may take SLACK × what its goals cost alone (ALONE_WINDOW's mean);
 past that it is stopped, the goals it answered are kept and the rest are asked alone."""
+ALONE_WINDOW = 64
+"""The cost of a goal alone is the mean over this many latest goals asked alone."""
 RETRY_AFTER = 2
 """Chunks asked alone after an incremental run was stopped, before the next is tried (twice
 as many after each further stop, back to RETRY_AFTER after an incremental run that kept to
 its time) ..."""
-ALONE_WINDOW = 64
-"""The cost of a goal alone is the mean over this many latest goals asked alone."""
 RESAMPLE_AFTER = 8
 """... and incremental chunks before the cost alone is measured again."""
 ALONE_FLAGS = ["--delegate=y2sat"]
@@ -304,11 +304,13 @@ def yices_check_goals(cond: Condition, timeout_s: float | None,
     against 76 s for classes 2160–2879.  So the two race: a sample of ALONE_SAMPLE goals
     alone gives the cost of a goal alone; an incremental run of a chunk is given SLACK times
     that for its goals, its answers are read as they come, and when it runs out of time the
-    goals it answered are kept and the rest asked alone, RETRY_AFTER chunks before
-    incremental is tried again.  `timeout_s` bounds each run on its own.
+    goals it answered are kept and the rest asked alone, RETRY_AFTER chunks (twice as many
+    after each further stop) before incremental is tried again.  `timeout_s` bounds each run on its own.
     `report(done)`: goals answered so far, at most every REPORT_GOALS_S."""
     goals = list(cond.goals)
-    header: _Header | None = None
+    if not goals:
+        return "unsat"
+    header = _Header(cond.premises)
     last = time.monotonic()
     done = 0
     alone: deque[float] = deque(maxlen=ALONE_WINDOW)  # seconds of the latest goals alone
@@ -320,7 +322,6 @@ def yices_check_goals(cond: Condition, timeout_s: float | None,
         if report and time.monotonic() - last > REPORT_GOALS_S:
             last = time.monotonic()
             report(done)
-        header = header or _Header(cond.premises)
         if not alone or alone_left or since_sample >= RESAMPLE_AFTER:
             batch = goals[done:done + (CHUNK_GOALS if alone_left else ALONE_SAMPLE)]
             for goal in batch:
@@ -409,7 +410,7 @@ def _feed(pipe, data: bytes) -> None:
 
 
 class _Header:
-    """The premises as SMT-LIB2, written once for many one-goal scripts."""
+    """The premises as SMT-LIB2, written once for many scripts (one goal, or a chunk)."""
 
     def __init__(self, premises: Sequence[z3.BoolRef]) -> None:
         s = z3.Solver()
@@ -431,9 +432,8 @@ class _Header:
         """The premises and one check-sat-assuming per goal, for an incremental run: a fresh
         literal defined as each goal's negation (as in `condition_smt2`)."""
         lits = [z3.Bool(f"promisecheck_goal_{i}") for i in range(len(goals))]
-        s = z3.Solver()
-        s.add(*[lit == z3.Not(goal) for lit, goal in zip(lits, goals)])
-        return (self.script(z3.BoolVal(True), s.assertions()).replace("(check-sat)\n", "")
+        defined = [lit == z3.Not(goal) for lit, goal in zip(lits, goals)]
+        return (self.script(z3.BoolVal(True), defined).replace("(check-sat)\n", "")
                 + "".join(f"(check-sat-assuming ({lit}))\n" for lit in lits))
 
 

@@ -270,8 +270,9 @@ MIN_PART = 50
 """No part is smaller than this many members (each part builds the terms it needs anew)."""
 PARTS_PER_WORKER = 8
 """Ranges per worker: the smaller the last one, the shorter the time one worker waits for
-the other (Xenonite 2 × 2, atomic locks: 4 ranges 10 min 54 s, 8 ranges with the last
-first 10 min 11 s, one run each, docs/results.md)."""
+the other (Xenonite 2 × 2, atomic locks: 4 ranges in order 10 min 54 s, 8 with the last
+first 10 min 11 s, one run each; three later runs took 10 min 15 s to 11 min 08 s, so the
+runs vary by as much; docs/results.md)."""
 
 
 class PartFailed(PromisecheckError):
