@@ -249,7 +249,7 @@ def test_a_yices_run_past_its_time_is_stopped_with_its_answers(tmp_path, monkeyp
     t = time.monotonic()
     assert certificate._stream_yices("(check-sat)", [], 5, time.monotonic() + 1.0) == (
         ["unsat", "unsat"], "timeout")
-    assert time.monotonic() - t < 10
+    assert time.monotonic() - t < 10      # stopped, not waited for: the fake sleeps 30 s
     broken = tmp_path / "broken-solver"
     broken.write_text("#!/bin/sh\ncat > /dev/null\necho unsat\necho '(error \"x\")'\n")
     broken.chmod(0o755)
