@@ -12,7 +12,9 @@ violate; and, for comparison, the step claims asked of the closure's solver afte
 
 `--solvers`: instead, the closure question of each of those states (its graph successors),
 asked of z3's QF_BV set-up and of `member_solver` (proofs/closed_set.py) side by side, and of
-Yices 2 in one incremental run for all of them and one run per state.
+Yices 2 in one incremental run for all of them, one run per state, and the way the
+certificate asks them (proofs/certificate.py `yices_check_goals`: incremental runs with T
+applied to each state's values).
 """
 from __future__ import annotations
 
@@ -30,8 +32,9 @@ from promisecheck.proofs.certificate import (
     _run_yices,
     smt2_script,
     yices_check_condition,
+    yices_check_goals,
 )
-from promisecheck.proofs.closed_set import Lazy, member_solver
+from promisecheck.proofs.closed_set import Lazy, member_solver, state_vars
 from promisecheck.proofs.system import bad_or_false
 from promisecheck.proofs.timeshift import RelativeTimeSystem
 from promisecheck.properties.claims import PROPERTIES
@@ -124,6 +127,10 @@ def compare_solvers(system, exp, nodes, index, after, trans) -> None:
     t = time.monotonic()
     assert yices_check_condition(Condition("closure", (trans,), tuple(goals)), None) == "unsat"
     incremental = (time.monotonic() - t) / len(goals)
+    t = time.monotonic()
+    assert yices_check_goals(Condition("closure", (trans,), tuple(goals), state_vars(system)),
+                             None) == "unsat"
+    applied = (time.monotonic() - t) / len(goals)
     med = [statistics.median(r[i] for r in rows) for i in range(4)]
     total = [sum(r[i] for r in rows) for i in range(4)]
     print(f"closure questions of {len(rows)} states, seconds per state (median; total): "
@@ -131,12 +138,14 @@ def compare_solvers(system, exp, nodes, index, after, trans) -> None:
           f"ratio of totals {total[1] / total[0]:.2f}; yices one run per state {med[2]:.3f} "
           f"({total[2]:.1f}), the same with {' '.join(DELEGATE)} {med[3]:.3f} "
           f"({total[3]:.1f}, ratio {total[3] / total[2]:.2f}), one incremental run "
-          f"{incremental:.3f} a state ({incremental * len(goals):.1f})")
+          f"{incremental:.3f} a state ({incremental * len(goals):.1f}), incremental with T "
+          f"applied to each state's values (yices_check_goals) {applied:.3f} a state "
+          f"({applied * len(goals):.1f})")
 
 
 z3_solver = explicit._solver
 DELEGATE = ["--delegate=y2sat"]
-"""Yices' newer SAT solver, against its default (proofs/certificate.py ALONE_FLAGS)."""
+"""Yices' newer SAT solver, against its default, for the runs of one state each."""
 
 
 if __name__ == "__main__":

@@ -21,7 +21,6 @@ import shutil
 import subprocess
 import threading
 import time
-from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Protocol, Sequence
@@ -95,6 +94,9 @@ class Condition:
     label: str
     premises: tuple[z3.BoolRef, ...]
     goals: tuple[z3.BoolRef, ...]
+    over: tuple[z3.ExprRef, ...] = ()
+    """For goals member ⇒ claim about one state: that state's variables, which Yices is
+    given the premises as a function of (`yices_check_goals`)."""
 
     def query(self) -> z3.BoolRef:
         """The whole condition as one query (premises ∧ ¬(goal₁ ∧ … ∧ goalₙ))."""
@@ -264,102 +266,54 @@ def yices_check_condition(cond: Condition, timeout_s: float | None) -> str:
     return next((a for a in answers if a != "unsat"), "unsat")
 
 
-FIRST_GOALS = 16
-"""`yices_check_goals` asks this many goals in its first incremental run ..."""
 CHUNK_GOALS = 64
-"""... and at most this many in each later one."""
-ALONE_SAMPLE = 8
-"""Goals asked one per run before an incremental run, to measure what a goal costs alone."""
-SLACK = 1.0
-"""An incremental run may take SLACK × what its goals cost alone (ALONE_WINDOW's mean);
-past that it is stopped, the goals it answered are kept and the rest are asked alone."""
-ALONE_WINDOW = 64
-"""The cost of a goal alone is the mean over this many latest goals asked alone."""
-RETRY_AFTER = 2
-"""Chunks asked alone after an incremental run was stopped, before the next is tried (twice
-as many after each further stop, back to RETRY_AFTER after an incremental run that kept to
-its time) ..."""
-RESAMPLE_AFTER = 8
-"""... and incremental chunks before the cost alone is measured again."""
-ALONE_FLAGS = ["--delegate=y2sat"]
-"""One goal per run: Yices' own newer SAT solver behind its bit-blaster.  Over classes spread
-across Xenonite 2 × 2's closed set (atomic locks) Yices' default SAT solver answered faster
-(`python benchmarks/certify_cost.py --solvers --first 1000 --count 75 --stride 63`, and
-`--first 1030`: totals 8.0 s against 8.5 s with y2sat, and 7.2 against 8.3), but the whole
-certification took longer with it: 11 min 14 s against 10 min 11 s (`check xenonite --robots
-2 --containers 2 --locks atomic --engine bfs --time relative --property promise_graph_acyclic
---workers 2`, one run each).  The goals asked alone are the later, harder classes."""
+"""`yices_check_goals` asks at most this many goals of one Yices run."""
 REPORT_GOALS_S = 5.0
+MACRO = "promisecheck_premises"
+"""The name of the premises as a function of state 0 in a Yices script (`_Premises`)."""
 
 
 def yices_check_goals(cond: Condition, timeout_s: float | None,
                       report: Callable[[int], None] | None = None) -> str:
     """`yices_check_condition` for a condition with one goal per member of a closed set
-    (proofs/closed_set.py): "unsat" when Yices refutes every goal, else its first other answer.
+    (proofs/closed_set.py): "unsat" when Yices refutes every goal, else its first other answer
+    (a run that does not answer in time is "unknown (timeout)").
 
-    Two ways to ask, the same questions either way: one incremental run for a chunk of
-    goals (the premises internalized once), or one run per goal (ALONE_FLAGS), where Yices
-    substitutes the member's constants into T before it bit-blasts — which incremental mode
-    does not.  Which is cheaper changes along a closed set: on Xenonite 2 × 2 (atomic locks,
-    720 classes each) incremental took 36 s against 55 s alone for classes 0–719, and 114 s
-    against 76 s for classes 2160–2879.  So the two race: a sample of ALONE_SAMPLE goals
-    alone gives the cost of a goal alone; an incremental run of a chunk is given SLACK times
-    that for its goals, its answers are read as they come, and when it runs out of time the
-    goals it answered are kept and the rest asked alone, RETRY_AFTER chunks (twice as many
-    after each further stop) before incremental is tried again.  `timeout_s` bounds each run on its own.
-    `report(done)`: goals answered so far, at most every REPORT_GOALS_S."""
+    Incremental runs of CHUNK_GOALS goals each, the answers read as they come.  With
+    `cond.over` (the variables of state 0) and goals of the form member ⇒ claim, the premises
+    are one SMT-LIB2 function of state 0, applied in each goal to the values the member gives
+    its variables (`_Premises`): Yices simplifies T as it builds that term, which asserting T
+    once and the member beside it would leave to a preprocessing that incremental mode does
+    not do.  On Xenonite 2 × 2 (atomic locks, 60 closure questions from class 1000, 3000 and
+    5000 of the closed set, scratch timing) that took 1.97, 5.71 and 3.88 s against 9.26,
+    11.64 and 7.58 s for one run per goal, the way the previous rule asked the later classes.
+    `timeout_s` bounds each run.  `report(done)`: goals answered so far, at most every
+    REPORT_GOALS_S."""
     goals = list(cond.goals)
     if not goals:
         return "unsat"
-    header = _Header(cond.premises)
+    premises = _Premises(cond.premises, cond.over)
     last = time.monotonic()
-    done = 0
-    alone: deque[float] = deque(maxlen=ALONE_WINDOW)  # seconds of the latest goals alone
-    alone_left = 0                           # chunks to ask alone before incremental again
-    backoff = RETRY_AFTER                    # the same after the next stopped run
-    since_sample = 0                         # incremental chunks since a goal was asked alone
-    size = FIRST_GOALS
-    while done < len(goals):
+    for lo in range(0, len(goals), CHUNK_GOALS):
         if report and time.monotonic() - last > REPORT_GOALS_S:
             last = time.monotonic()
-            report(done)
-        if not alone or alone_left or since_sample >= RESAMPLE_AFTER:
-            batch = goals[done:done + (CHUNK_GOALS if alone_left else ALONE_SAMPLE)]
-            for goal in batch:
-                t = time.monotonic()
-                answer = _yices_answer(_run_yices(header.script(z3.Not(goal)), ALONE_FLAGS,
-                                                  timeout_s))
-                if answer != "unsat":
-                    return answer
-                alone.append(time.monotonic() - t)
-            done += len(batch)
-            alone_left = max(alone_left - 1, 0)
-            since_sample = 0
-            continue
-        batch = goals[done:done + size]
-        size = CHUNK_GOALS
-        budget = SLACK * sum(alone) / len(alone) * len(batch)
-        deadline = time.monotonic() + (budget if timeout_s is None else min(budget, timeout_s))
-        answers, why = _stream_yices(header.asks(batch), ["--incremental"], len(batch),
-                                     deadline)
+            report(lo)
+        script, expected = premises.asks(goals[lo:lo + CHUNK_GOALS])
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        answers, why = _stream_yices(script, ["--incremental"], expected, deadline)
         wrong = next((a for a in answers if a != "unsat"), None)
         if wrong:
             return wrong
-        if why is not None and why != "timeout":
-            return why
-        done += len(answers)
-        since_sample += 1
-        if why == "timeout":                 # slower than alone: ask alone for a while
-            alone_left, backoff = backoff, 2 * backoff
-        else:
-            backoff = RETRY_AFTER
+        if why is not None:
+            return "unknown (timeout)" if why == "timeout" else why
     return "unsat"
 
 
-def _stream_yices(script: str, flags: list[str], expected: int, deadline: float
+def _stream_yices(script: str, flags: list[str], expected: int, deadline: float | None
                   ) -> tuple[list[str], str | None]:
     """Yices' answers to `script` as they come: (all `expected` of them, None), or, when
-    the monotonic clock passes `deadline` first, (those in by then, "timeout") with the run stopped; or
+    the monotonic clock passes `deadline` first (None: no deadline), (those in by then,
+    "timeout") with the run stopped; or
     (those in, why not) when Yices fails or answers something else than sat/unsat/unknown.
     Reading stops at the first answer that is not unsat."""
     exe = shutil.which(SECOND_SOLVER)
@@ -377,10 +331,10 @@ def _stream_yices(script: str, flags: list[str], expected: int, deadline: float
             poller.register(fd, select.POLLIN | select.POLLHUP)
             pending = b""
             while len(answers) < expected:
-                left = deadline - time.monotonic()
-                if left <= 0:
+                left = None if deadline is None else deadline - time.monotonic()
+                if left is not None and left <= 0:
                     return answers, "timeout"
-                if not poller.poll(left * 1000):
+                if not poller.poll(None if left is None else left * 1000):
                     continue
                 data = os.read(fd, 1 << 16)
                 if not data:
@@ -410,32 +364,109 @@ def _feed(pipe, data: bytes) -> None:
         pass
 
 
-class _Header:
-    """The premises as SMT-LIB2, written once for many scripts (one goal, or a chunk)."""
+class _Premises:
+    """A condition's premises as SMT-LIB2, written once for the scripts of its goals.
 
-    def __init__(self, premises: Sequence[z3.BoolRef]) -> None:
-        s = z3.Solver()
-        s.add(*premises)
-        lines = s.to_smt2().replace("(check-sat)\n", "").rstrip("\n").splitlines()
+    Without `over`: the premises asserted, then each goal asked as (push) ¬goal (check-sat)
+    (pop).  With `over`, the variables of state 0: the premises are defined as a function of
+    those of them they mention, MACRO, and each goal member ⇒ claim is asked as
+
+        (push) member; (push) member ∧ ¬(x₁ = t₁ ∧ … ∧ xₖ = tₖ) (check-sat) (pop);
+               MACRO(…, tᵢ in place of xᵢ, …) ∧ ¬claim (check-sat) (pop)
+
+    where each xᵢ = tᵢ is a conjunct of the member (the `_values` it gives state 0).  Both
+    answers must be unsat: the first shows the member implies every xᵢ = tᵢ, so the second is
+    the question member ∧ premises ∧ ¬claim itself.  Taking the values from the member is this
+    module's only part in the question; were one wrong, the first answer would be sat."""
+
+    def __init__(self, premises: Sequence[z3.BoolRef], over: Sequence[z3.ExprRef] = ()) -> None:
+        lines = _smt2_lines(z3.And(list(premises))) if premises else []
         self.declared = {line for line in lines if line.startswith("(declare-")}
-        self.text = "(set-logic QF_BV)\n" + "\n".join(lines) + "\n"
+        body = [line for line in lines if not line.startswith(("(declare-", "(set-info", "; "))]
+        heads = {line.split(" ()", 1)[0] for line in self.declared}
+        self.params = [v for v in over if f"(declare-fun {v.sexpr()}" in heads]
+        self.ids = {v.get_id() for v in self.params}
+        self.names = {v.get_id(): v.sexpr() for v in self.params}
+        text = "\n".join(body)
+        if self.params:
+            if not (text.startswith("(assert") and text.endswith(")")):
+                raise PromisecheckError(f"unexpected SMT-LIB2 from z3 for the premises: "
+                                        f"{text[:80]!r}")
+            args = " ".join(f"({v.sexpr()} {v.sort().sexpr()})" for v in self.params)
+            text = f"(define-fun {MACRO} ({args}) Bool\n{text[len('(assert'):-1]})"
+        self.text = "(set-logic QF_BV)\n" + "\n".join(sorted(self.declared)) + "\n" + text + "\n"
 
-    def script(self, query: z3.BoolRef, more: Sequence[z3.BoolRef] = ()) -> str:
-        """The premises and `query` (and `more`), with the declarations the premises lack."""
-        s = z3.Solver()
-        s.add(query, *more)
-        lines = s.to_smt2().replace("(check-sat)\n", "").rstrip("\n").splitlines()
-        own = [line for line in lines if line not in self.declared
-               and not line.startswith(("(set-info", "; "))]
-        return self.text + "\n".join(own) + "\n(check-sat)\n"
+    def asks(self, goals: Sequence[z3.BoolRef]) -> tuple[str, int]:
+        """The script for an incremental run asking `goals`, and how many answers it gives.
+        (The claim is asserted before the values are checked: were the values wrong, that
+        answer would be sat unless member ∧ ¬claim is unsat alone, when the goal holds.)"""
+        parts = [self.text]
+        for goal in goals:
+            if not self.params:
+                parts.append(f"(push 1)\n{self._own(z3.Not(goal))}\n(check-sat)\n(pop 1)\n")
+                continue
+            if not z3.is_implies(goal):
+                raise PromisecheckError("a goal over the premises as a function must be "
+                                        "member ⇒ claim")
+            member, claim = goal.children()
+            values = _values(member, self.ids)
+            same = " ".join(f"(= {self.names[x]} {t})" for x, t in values.items())
+            args = " ".join(values.get(v.get_id(), self.names[v.get_id()]) for v in self.params)
+            parts.append(f"(push 1)\n{self._own(z3.And(member, z3.Not(claim)))}\n"
+                         f"(push 1)\n(assert (not (and true {same})))\n(check-sat)\n(pop 1)\n"
+                         f"(assert ({MACRO} {args}))\n(check-sat)\n(pop 1)\n")
+        return "".join(parts), len(goals) * (2 if self.params else 1)
 
-    def asks(self, goals: Sequence[z3.BoolRef]) -> str:
-        """The premises and one check-sat-assuming per goal, for an incremental run: a fresh
-        literal defined as each goal's negation (as in `condition_smt2`)."""
-        lits = [z3.Bool(f"promisecheck_goal_{i}") for i in range(len(goals))]
-        defined = [lit == z3.Not(goal) for lit, goal in zip(lits, goals)]
-        return (self.script(z3.BoolVal(True), defined).replace("(check-sat)\n", "")
-                + "".join(f"(check-sat-assuming ({lit}))\n" for lit in lits))
+    def _own(self, term: z3.BoolRef) -> str:
+        """`term` asserted, with the declarations the premises lack."""
+        return "\n".join(line for line in _smt2_lines(term) if line not in self.declared
+                         and not line.startswith(("(set-info", "; ")))
+
+
+def _smt2_lines(term: z3.BoolRef) -> list[str]:
+    s = z3.Solver()
+    s.add(term)
+    return s.to_smt2().replace("(check-sat)\n", "").rstrip("\n").splitlines()
+
+
+def _values(member: z3.BoolRef, ids: set[int]) -> dict[int, str]:
+    """x's id ↦ t as SMT-LIB2 for each conjunct x = t (or t = x) of `member` whose x is one
+    of the variables `ids` and does not occur in t; the first conjunct for each x.  (Through
+    z3's C API: a member has hundreds of conjuncts, and z3's Python layer would take longer
+    than Yices does to answer.)"""
+    ref = member.ctx.ref()
+    out: dict[int, str] = {}
+    todo = [member.as_ast()]
+    while todo:
+        a = todo.pop()
+        kind = _op(ref, a)
+        if kind == z3.Z3_OP_AND:
+            todo += reversed(_args(ref, a))
+        elif kind == z3.Z3_OP_EQ:
+            lhs, rhs = _args(ref, a)
+            for x, t in ((lhs, rhs), (rhs, lhs)):
+                key = z3.Z3_get_ast_id(ref, x)
+                if key in ids and key not in out and not _mentions(ref, t, key):
+                    out[key] = z3.Z3_ast_to_string(ref, t)
+                    break
+    return out
+
+
+def _op(ref: Any, a: Any) -> int | None:
+    if z3.Z3_get_ast_kind(ref, a) != z3.Z3_APP_AST:
+        return None
+    return z3.Z3_get_decl_kind(ref, z3.Z3_get_app_decl(ref, a))
+
+
+def _args(ref: Any, a: Any) -> list[Any]:
+    return [z3.Z3_get_app_arg(ref, a, i) for i in range(z3.Z3_get_app_num_args(ref, a))]
+
+
+def _mentions(ref: Any, a: Any, key: int) -> bool:
+    if z3.Z3_get_ast_id(ref, a) == key:
+        return True
+    return z3.Z3_get_ast_kind(ref, a) == z3.Z3_APP_AST and any(
+        _mentions(ref, c, key) for c in _args(ref, a))
 
 
 def _yices_answer(answers: list[str] | str) -> str:

@@ -11,8 +11,8 @@ With I = P₁ ∨ … ∨ Pₙ the conditions are those of any inductive invaria
 
 — asked one member at a time: the successor lists only choose the questions (a wrong list
 makes a condition fail, never pass).  `check_closed_set` asks every question of a fresh z3
-solver (`member_solver`), then of Yices 2 (incremental runs of a few dozen members, or one
-run per member where those are slow: proofs/certificate.py `yices_check_goals`); the set
+solver (`member_solver`), then of Yices 2 (incremental runs of a few dozen members, T
+applied to each member's values: proofs/certificate.py `yices_check_goals`); the set
 counts only when both say unsat throughout.  The questions of different members are
 independent, so with `workers` > 1 consecutive parts of the set are asked in forked
 processes (`in_parts`; `check --workers`, `certify --workers`).
@@ -169,7 +169,7 @@ def check_closed_set(system: Any, cert: ClosedSetCertificate, timeout_s: float |
         if report:
             report(0, "yices")
         conds = closed_set_conditions(members[lo:hi], after, cert.nexts[lo:hi], trans,
-                                      bad_state, bad_step)
+                                      bad_state, bad_step, state_vars(system))
         for c in conds:
             a = yices_check_goals(c, timeout_s, report and (lambda done: report(done, "yices")))
             if a != "unsat":
@@ -223,22 +223,30 @@ class Lazy:
 
 
 def closed_set_conditions(members: Sequence[z3.BoolRef], after: Any, nexts: Sequence[list[int]],
-                          trans: z3.BoolRef, bad_state: z3.BoolRef, bad_step: z3.BoolRef
-                          ) -> list[Condition]:
+                          trans: z3.BoolRef, bad_state: z3.BoolRef, bad_step: z3.BoolRef,
+                          over: Sequence[z3.ExprRef] = ()) -> list[Condition]:
     """The conditions with one goal per member of `members` (what Yices 2 is asked; `nexts`
-    are the same members' successor lists, `after[v]` member v over state 1).  A claim that
-    is False (the properties have none of that kind) asks nothing.  The initial condition,
-    init ⇒ I, is asked on its own."""
+    are the same members' successor lists, `after[v]` member v over state 1; `over`, state
+    0's variables, `state_vars`).  A claim that is False (the properties have none of that
+    kind) asks nothing.  The initial condition, init ⇒ I, is asked on its own."""
+    over = tuple(over)
     conds = [Condition("I ∧ T ⇒ I′", (trans,),
                        tuple(z3.Implies(p, z3.Or([after[v] for v in nx] or [z3.BoolVal(False)]))
-                             for p, nx in zip(members, nexts)))]
+                             for p, nx in zip(members, nexts)), over)]
     if not z3.is_false(bad_state):
         conds.append(Condition("I ⇒ P (state claims)", (),
                                tuple(z3.Implies(p, z3.Not(bad_state)) for p in members)))
     if not z3.is_false(bad_step):
         conds.append(Condition("I ∧ T ⇒ P (step claims)", (trans,),
-                               tuple(z3.Implies(p, z3.Not(bad_step)) for p in members)))
+                               tuple(z3.Implies(p, z3.Not(bad_step)) for p in members), over))
     return [c for c in conds if c.goals]
+
+
+def state_vars(system: Any) -> tuple[z3.ExprRef, ...]:
+    """State 0's variables of a system (of the symbolic system beneath a RelativeTimeSystem);
+    () for a system that does not list them."""
+    system = getattr(system, "symbolic", system)
+    return tuple(system.vars_of(0)) if hasattr(system, "vars_of") else ()
 
 
 def _z3_part(members, after, nexts, lo, hi, trans, bad_state, bad_step, timeout_s, report
@@ -413,4 +421,4 @@ def read_closed_set(doc: dict, name: str, source: str) -> ClosedSetCertificate:
 
 __all__ = ["ClosedSetCertificate", "check_closed_set", "closed_set_conditions", "closed_set_system",
            "describe_system", "members_smt2", "write_closed_set", "read_closed_set", "KIND",
-           "Lazy", "in_parts", "PartFailed"]
+           "Lazy", "in_parts", "PartFailed", "state_vars"]

@@ -59,6 +59,7 @@ from promisecheck.proofs.closed_set import (
     in_parts,
     member_solver,
     members_smt2,
+    state_vars,
 )
 from promisecheck.proofs.por import REDUCTIONS, require_independence, sleep_level
 from promisecheck.proofs.system import ExplicitSystem, ScenarioSystem, bad_or_false
@@ -635,7 +636,7 @@ def _certify_part(exp: Exploration, nodes: list, index: dict, member: Lazy, afte
     if held:
         second = _yices_part([member[i] for i in range(lo, hi)], after, nexts, trans,
                              z3.Or([bad_states[n] for n in held]),
-                             z3.Or([bad_steps[n] for n in held]),
+                             z3.Or([bad_steps[n] for n in held]), state_vars(system),
                              report and (lambda done: report(done, "yices")))
         if second:
             failed.update(dict.fromkeys(held, second))
@@ -686,12 +687,13 @@ def _closed_from(system, graph: nx.DiGraph, u, here: z3.BoolRef, trans: z3.BoolR
 
 def _yices_part(members: list[z3.BoolRef], after: Lazy, nexts: list[list[int]],
                 trans: z3.BoolRef, bad_state: z3.BoolRef, bad_step: z3.BoolRef,
+                over: tuple[z3.ExprRef, ...] = (),
                 report: Callable[[int], None] | None = None) -> str | None:
     """The same questions, asked of the second solver (Yices 2, proofs/certificate.py) as
     the verification conditions of proofs/closed_set.py with one goal per visited state u —
     u ⇒ one of the states z3 confirmed next, u ⇒ no bad state, u ∧ T ⇒ no bad step — each
     condition in one incremental run.  None when Yices answers unsat throughout."""
-    for cond in closed_set_conditions(members, after, nexts, trans, bad_state, bad_step):
+    for cond in closed_set_conditions(members, after, nexts, trans, bad_state, bad_step, over):
         answer = yices_check_goals(cond, None, report)
         if answer != "unsat":
             return f"{cond.label} is not confirmed by the second solver, yices ({answer})"

@@ -180,60 +180,51 @@ def test_a_part_that_fails_or_dies_is_reported_not_lost(monkeypatch) -> None:
 
 
 def _goals():
+    """T: y′ = x + z over state 0's x, z; members fix x and z; claims about y′."""
     import z3
-    x, y = z3.BitVecs("x@0 y@1", 8)
-    holds = tuple(y != x + k for k in range(2, 40))
-    return (x + 1 == y,), holds, holds[:30] + (y == x + 2,) + holds[30:]
+    x, z, y = z3.BitVec("x@0", 8), z3.BitVec("z@0", 8), z3.BitVec("y@1", 8)
+    holds = tuple(z3.Implies(z3.And(x == k, z == 2 * k, z3.ULE(x, 200)), y != 3 * k + 1)
+                  for k in range(38))
+    fails = holds[:30] + (z3.Implies(z3.And(x == 5, z == 1), y == 7),) + holds[30:]
+    return (y == x + z,), (x, z), holds, fails
 
 
-def test_yices_answers_the_same_whichever_way_it_asks(monkeypatch) -> None:
-    """Goals asked in incremental runs, or one per run where those are slower than asking
-    alone, get the same answers: unsat when every goal follows, else the failing one's."""
+def test_yices_answers_the_same_with_the_premises_as_a_function(monkeypatch) -> None:
+    """Goals member ⇒ claim asked with T applied to the member's values get the answers of
+    T asserted as it is: unsat when every goal follows, sat when one does not (in the middle
+    of 39, in chunks of 8); each goal asks two questions (the values, then the claim)."""
     from promisecheck.proofs import certificate
     from promisecheck.proofs.certificate import Condition, yices_check_goals
-    premises, holds, fails = _goals()
-    monkeypatch.setattr(certificate, "ALONE_SAMPLE", 2)
-    monkeypatch.setattr(certificate, "FIRST_GOALS", 4)
+    premises, over, holds, fails = _goals()
     monkeypatch.setattr(certificate, "CHUNK_GOALS", 8)
-    runs: list[tuple[str, int]] = []
-    real_run, real_stream = certificate._run_yices, certificate._stream_yices
-    monkeypatch.setattr(certificate, "_run_yices", lambda script, flags, t: runs.append(
-        ("alone", 1)) or real_run(script, flags, t))
+    runs: list[int] = []
+    real_stream = certificate._stream_yices
     monkeypatch.setattr(certificate, "_stream_yices", lambda script, flags, n, d: runs.append(
-        ("incremental", n)) or real_stream(script, flags, n, d))
-    monkeypatch.setattr(certificate, "SLACK", 1e6)      # incremental never stopped
-    assert yices_check_goals(Condition("c", premises, holds), 60) == "unsat"
-    assert sum(n for way, n in runs if way == "incremental") == len(holds) - 2, runs
-    assert yices_check_goals(Condition("c", premises, fails), 60) == "sat"
-    runs.clear()
-    monkeypatch.setattr(certificate, "SLACK", 0.0)      # every incremental run out of time
-    assert yices_check_goals(Condition("c", premises, holds), None) == "unsat"
-    assert runs.count(("alone", 1)) == len(holds), runs
-    assert ("incremental", 4) in runs and ("incremental", 8) in runs, runs
-    assert yices_check_goals(Condition("c", premises, fails), None) == "sat"
+        n) or real_stream(script, flags, n, d))
+    for way in (over, ()):
+        runs.clear()
+        assert yices_check_goals(Condition("c", premises, holds, way), 60) == "unsat"
+        assert sum(runs) == len(holds) * (2 if way else 1) and max(runs) <= 16, runs
+        assert yices_check_goals(Condition("c", premises, fails, way), 60) == "sat"
+    script, n = certificate._Premises(premises, over).asks(holds[:1])
+    assert certificate.MACRO in script and n == 2, script
 
 
-def test_yices_keeps_what_a_stopped_run_answered(monkeypatch) -> None:
-    """A run stopped at its time keeps the goals it had answered; the rest are asked alone,
-    and a failing goal among them is still found."""
+def test_yices_refuses_values_a_member_does_not_give(monkeypatch) -> None:
+    """The values put into T are checked against the member by Yices itself: with a wrong
+    one a goal that holds is not confirmed; a run out of time is unknown, not unsat."""
     from promisecheck.proofs import certificate
     from promisecheck.proofs.certificate import Condition, yices_check_goals
-    premises, holds, fails = _goals()
-    asked_alone: list[int] = []
-    real_run = certificate._run_yices
-    monkeypatch.setattr(certificate, "_run_yices", lambda script, flags, t: asked_alone.append(
-        1) or real_run(script, flags, t))
-    monkeypatch.setattr(certificate, "ALONE_SAMPLE", 2)
-    streamed: list[int] = []
+    premises, over, holds, _ = _goals()
+    real = certificate._values
+    monkeypatch.setattr(certificate, "_values", lambda member, ids: {
+        k: "#x09" for k in real(member, ids)})
+    assert yices_check_goals(Condition("c", premises, holds[3:4], over), 60) == "sat"
+    monkeypatch.setattr(certificate, "_values", real)
+    assert yices_check_goals(Condition("c", premises, holds[3:4], over), 60) == "unsat"
     monkeypatch.setattr(certificate, "_stream_yices", lambda script, flags, n, d: (
-        streamed.append(n) or ["unsat"] * 3, "timeout"))   # 3 answers, then out of time
-    assert yices_check_goals(Condition("c", premises, holds), None) == "unsat"
-    assert streamed and 3 * len(streamed) + len(asked_alone) == len(holds), (streamed,
-                                                                             asked_alone)
-    assert yices_check_goals(Condition("c", premises, fails), None) == "sat"
-    monkeypatch.setattr(certificate, "_stream_yices", lambda script, flags, n, d: (
-        ["unsat", "sat"], None))
-    assert yices_check_goals(Condition("c", premises, holds), None) == "sat"
+        ["unsat"] * 3, "timeout"))
+    assert yices_check_goals(Condition("c", premises, holds, over), 60) == "unknown (timeout)"
 
 
 def test_a_yices_run_past_its_time_is_stopped_with_its_answers(tmp_path, monkeypatch) -> None:
