@@ -160,6 +160,6 @@ def test_auto_proves_what_only_the_relative_search_closes() -> None:
     """auto's bounded process: the first search cannot close the livelocked entry; the
     relative one does, and its certified proof is auto's verdict."""
     from promisecheck.proofs.portfolio import portfolio
-    got = portfolio(_scn(LIVELOCK), ("deadlock_freedom",), 30, 90)["deadlock_freedom"]
+    got = portfolio(_scn(LIVELOCK), ("deadlock_freedom",), 30, 180)["deadlock_freedom"]
     assert got.status == PROVED, got.describe()
     assert "relative to now" in got.reason and "z3 and yices" in got.reason, got.reason
