@@ -301,9 +301,12 @@ def yices_check_goals(cond: Condition, timeout_s: float | None,
         script, expected = premises.asks(goals[lo:lo + CHUNK_GOALS])
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
         answers, why = _stream_yices(script, ["--incremental"], expected, deadline)
-        wrong = next((a for a in answers if a != "unsat"), None)
-        if wrong:
-            return wrong
+        wrong = next((i for i, a in enumerate(answers) if a != "unsat"), None)
+        if wrong is not None:
+            if premises.params and wrong % 2 == 0:   # the values check (`_Premises`)
+                return (f"{answers[wrong]} (goal {lo + wrong // 2}: its member does not imply "
+                        f"the values promisecheck put into the premises)")
+            return answers[wrong]
         if why is not None:
             return "unknown (timeout)" if why == "timeout" else why
     return "unsat"

@@ -219,7 +219,8 @@ def test_yices_refuses_values_a_member_does_not_give(monkeypatch) -> None:
     real = certificate._values
     monkeypatch.setattr(certificate, "_values", lambda member, ids: {
         k: "#x09" for k in real(member, ids)})
-    assert yices_check_goals(Condition("c", premises, holds[3:4], over), 60) == "sat"
+    got = yices_check_goals(Condition("c", premises, holds[3:4], over), 60)
+    assert got.startswith("sat (goal 0: its member does not imply the values"), got
     monkeypatch.setattr(certificate, "_values", real)
     assert yices_check_goals(Condition("c", premises, holds[3:4], over), 60) == "unsat"
     monkeypatch.setattr(certificate, "_stream_yices", lambda script, flags, n, d: (
