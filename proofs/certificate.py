@@ -434,42 +434,59 @@ def _smt2_lines(term: z3.BoolRef) -> list[str]:
 
 def _values(member: z3.BoolRef, ids: set[int]) -> dict[int, str]:
     """x's id ↦ t as SMT-LIB2 for each conjunct x = t (or t = x) of `member` whose x is one
-    of the variables `ids` and does not occur in t; the first conjunct for each x.  (Through
-    z3's C API: a member has hundreds of conjuncts, and z3's Python layer would take longer
-    than Yices does to answer.)"""
+    of the variables `ids` and does not occur in t; the first conjunct for each x.
+
+    Through z3's C API without the Python layer's error check after each call (`_raw`): a
+    member has about 900 conjuncts (Xenonite 2 × 2, 100 members from class 4000, scratch
+    timing side by side, three times): 12.8 ms a member with the checked calls, 7.4 ms
+    without.  A wrong value cannot make a proof: Yices checks the member implies every value
+    (`_Premises`)."""
     ref = member.ctx.ref()
+    kind_of, decl_of, op_of, count, arg, id_of, text = (
+        _RAW["kind"], _RAW["decl"], _RAW["op"], _RAW["count"], _RAW["arg"], _RAW["id"],
+        _RAW["text"])
+
+    def mentions(a: Any, key: int) -> bool:
+        if id_of(ref, a) == key:
+            return True
+        return kind_of(ref, a) == _APP and any(mentions(arg(ref, a, i), key)
+                                               for i in range(count(ref, a)))
+
     out: dict[int, str] = {}
     todo = [member.as_ast()]
     while todo:
         a = todo.pop()
-        kind = _op(ref, a)
-        if kind == z3.Z3_OP_AND:
-            todo += reversed(_args(ref, a))
-        elif kind == z3.Z3_OP_EQ:
-            lhs, rhs = _args(ref, a)
+        if kind_of(ref, a) != _APP:
+            continue
+        op = op_of(ref, decl_of(ref, a))
+        if op == z3.Z3_OP_AND:
+            todo += [arg(ref, a, i) for i in range(count(ref, a) - 1, -1, -1)]
+        elif op == z3.Z3_OP_EQ:
+            lhs, rhs = arg(ref, a, 0), arg(ref, a, 1)
             for x, t in ((lhs, rhs), (rhs, lhs)):
-                key = z3.Z3_get_ast_id(ref, x)
-                if key in ids and key not in out and not _mentions(ref, t, key):
-                    out[key] = z3.Z3_ast_to_string(ref, t)
+                key = id_of(ref, x)
+                if key in ids and key not in out and not mentions(t, key):
+                    s = text(ref, t)
+                    out[key] = s.decode() if isinstance(s, bytes) else s
                     break
     return out
 
 
-def _op(ref: Any, a: Any) -> int | None:
-    if z3.Z3_get_ast_kind(ref, a) != z3.Z3_APP_AST:
-        return None
-    return z3.Z3_get_decl_kind(ref, z3.Z3_get_app_decl(ref, a))
+def _raw(name: str) -> Callable[..., Any]:
+    """z3's C function `name` without z3's Python wrapper (which checks the error code after
+    every call); the wrapper itself where z3 does not keep the function where it does today."""
+    wrapper = getattr(z3.z3core, name)
+    try:
+        return wrapper.__defaults__[0].f
+    except (AttributeError, IndexError, TypeError):
+        return wrapper
 
 
-def _args(ref: Any, a: Any) -> list[Any]:
-    return [z3.Z3_get_app_arg(ref, a, i) for i in range(z3.Z3_get_app_num_args(ref, a))]
-
-
-def _mentions(ref: Any, a: Any, key: int) -> bool:
-    if z3.Z3_get_ast_id(ref, a) == key:
-        return True
-    return z3.Z3_get_ast_kind(ref, a) == z3.Z3_APP_AST and any(
-        _mentions(ref, c, key) for c in _args(ref, a))
+_APP = z3.Z3_APP_AST
+_RAW = {"kind": _raw("Z3_get_ast_kind"), "decl": _raw("Z3_get_app_decl"),
+        "op": _raw("Z3_get_decl_kind"), "count": _raw("Z3_get_app_num_args"),
+        "arg": _raw("Z3_get_app_arg"), "id": _raw("Z3_get_ast_id"),
+        "text": _raw("Z3_ast_to_string")}
 
 
 def _yices_answer(answers: list[str] | str) -> str:
