@@ -374,13 +374,14 @@ class _Premises:
     (pop).  With `over`, the variables of state 0: the premises are defined as a function of
     those of them they mention, MACRO, and each goal member ⇒ claim is asked as
 
-        (push) member; (push) member ∧ ¬(x₁ = t₁ ∧ … ∧ xₖ = tₖ) (check-sat) (pop);
-               MACRO(…, tᵢ in place of xᵢ, …) ∧ ¬claim (check-sat) (pop)
+        (push) member ∧ ¬claim; (push) ¬(x₁ = t₁ ∧ … ∧ xₖ = tₖ) (check-sat) (pop);
+               MACRO(…, tᵢ in place of xᵢ, …) (check-sat) (pop)
 
     where each xᵢ = tᵢ is a conjunct of the member (the `_values` it gives state 0).  Both
-    answers must be unsat: the first shows the member implies every xᵢ = tᵢ, so the second is
-    the question member ∧ premises ∧ ¬claim itself.  Taking the values from the member is this
-    module's only part in the question; were one wrong, the first answer would be sat."""
+    answers must be unsat: the first shows member ∧ ¬claim implies every xᵢ = tᵢ, so the
+    second is the question member ∧ premises ∧ ¬claim itself.  Taking the values from the
+    member is this module's only part in the question; were one wrong, the first answer
+    would be sat (unless member ∧ ¬claim is unsat alone, when the goal holds anyway)."""
 
     def __init__(self, premises: Sequence[z3.BoolRef], over: Sequence[z3.ExprRef] = ()) -> None:
         lines = _smt2_lines(z3.And(list(premises))) if premises else []
@@ -400,9 +401,7 @@ class _Premises:
         self.text = "(set-logic QF_BV)\n" + "\n".join(sorted(self.declared)) + "\n" + text + "\n"
 
     def asks(self, goals: Sequence[z3.BoolRef]) -> tuple[str, int]:
-        """The script for an incremental run asking `goals`, and how many answers it gives.
-        (The claim is asserted before the values are checked: were the values wrong, that
-        answer would be sat unless member ∧ ¬claim is unsat alone, when the goal holds.)"""
+        """The script for an incremental run asking `goals`, and how many answers it gives."""
         parts = [self.text]
         for goal in goals:
             if not self.params:
@@ -487,10 +486,6 @@ _RAW = {"kind": _raw("Z3_get_ast_kind"), "decl": _raw("Z3_get_app_decl"),
         "op": _raw("Z3_get_decl_kind"), "count": _raw("Z3_get_app_num_args"),
         "arg": _raw("Z3_get_app_arg"), "id": _raw("Z3_get_ast_id"),
         "text": _raw("Z3_ast_to_string")}
-
-
-def _yices_answer(answers: list[str] | str) -> str:
-    return answers if isinstance(answers, str) else answers[-1]
 
 
 def _run_yices(script: str, flags: list[str], timeout_s: float | None) -> list[str] | str:
