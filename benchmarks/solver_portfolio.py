@@ -2,7 +2,7 @@
 `--repeats` runs per (query, solver) and each solver's ratio to z3, in one run.
 
     python benchmarks/solver_portfolio.py [--repeats 3] [--depths 4,5,6]
-        [--solvers z3,yices,bitwuzla]
+        [--solvers z3,yices,bitwuzla] [--without promise_graph_acyclic] [--no-sat]
 
 The queries (proofs/solvers.bmc_query, what BMC asks at depth k):
   - Xenonite 2 × 2 at depths 4..6, all six properties at once: unsat;
@@ -33,11 +33,13 @@ SAT_CASES = (("promise-late", "promises_kept"), ("bug-reject-to-formulated", "li
              ("bug-promises-at-formulation", "promise_graph_acyclic"))
 
 
-def unsat_cases(depths: list[int]):
+def unsat_cases(depths: list[int], without: tuple[str, ...] = ()):
     scn = xenonite(robots=2, containers=2)
+    props = [p for p in PROPERTIES if p not in without]
+    what = "all" if not without else "all but " + ",".join(without)
     for k in depths:
         system = ScenarioSystem(scn, horizon_for_depth(scn, k))
-        yield f"xenonite-2r2c@{k} all", system, list(PROPERTIES), k, ("state", "step")
+        yield f"xenonite-2r2c@{k} {what}", system, props, k, ("state", "step")
 
 
 def sat_cases():
@@ -88,13 +90,19 @@ def main() -> None:
     ap.add_argument("--depths", default="4,5,6")
     ap.add_argument("--solvers", default="z3,yices,bitwuzla")
     ap.add_argument("--timeout", type=float, default=600.0)
+    ap.add_argument("--without", default="",
+                    help="properties left out of the Xenonite queries (promise_graph_acyclic "
+                         "is violated at depth 6, so its query is sat from there on)")
+    ap.add_argument("--no-sat", action="store_true", help="only the Xenonite queries")
     args = ap.parse_args()
     solvers = args.solvers.split(",")
     assert solvers[0] == "z3", "ratios are to z3: list it first"
     print(f"{'query':<52}" + "".join(f"{s:>12}" for s in solvers) + "   (medians of "
           f"{args.repeats})")
     depths = [int(d) for d in args.depths.split(",") if d]
-    for case in list(sat_cases()) + list(unsat_cases(depths)):
+    without = tuple(x for x in args.without.split(",") if x)
+    sats = [] if args.no_sat else list(sat_cases())
+    for case in sats + list(unsat_cases(depths, without)):
         run_case(*case, solvers, args.repeats, args.timeout)
 
 
