@@ -6,7 +6,8 @@
 
 Runs the search with times relative to now on Xenonite (Apr-2022) until it closes, then for
 `--count` visited states from index `--first` on, times the three questions `certify_closed`
-asks of each (a fresh z3 QF_BV solver each): the closure (`_closed_from`, with the number of
+asks of each (a fresh z3 QF_BV solver each; the closure in a z3 context of its own, as the
+certificate asks it, the claims in the main context): the closure (`_closed_from`, with the number of
 solves it needed), the state claims and the step claims of the properties the search did not
 violate; and, for comparison, the step claims asked of the closure's solver after its check.
 
@@ -76,15 +77,16 @@ def main() -> None:
     for u in nodes:
         here = system.state_is(0, u)
         solves = [0]
+        own = explicit.OwnContext()        # as the certificate asks: in a context of its own
+        ask = own.solver
 
-        def counting(*xs, _solves=solves):
+        def counting(*xs, _solves=solves, _ask=ask):
             _solves[0] += 1
-            return z3_solver(*xs)
-        explicit._solver = counting
+            return _ask(*xs)
+        own.solver = counting
         t = time.monotonic()
-        closed = explicit._closed_from(system, exp.graph, u, here, trans, after, index)
+        closed = explicit._closed_from(system, exp.graph, u, here, trans, after, index, own)
         closure = time.monotonic() - t
-        explicit._solver = z3_solver
         t = time.monotonic()
         explicit._refuted("", z3_solver(here), bad_state)
         state = time.monotonic() - t

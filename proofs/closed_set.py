@@ -361,13 +361,13 @@ def _part_process(part, lo: int, hi: int, w: int, out: mp.Queue) -> None:
     out.put(("done", w, value))
 
 
-def member_solver() -> z3.Solver:
+def member_solver(ctx: z3.Context | None = None) -> z3.Solver:
     """A fresh z3 solver for one question about one member: a member fixes nearly every
     variable, so propagating its values and solving its equalities before bit-blasting is
     what the question needs; z3's general QF_BV set-up does more.  On Xenonite 2 × 2 (atomic
     locks), `python benchmarks/certify_cost.py --solvers --first 1000 --count 40` and
     `--first 4000`: 0.55 and 0.67 of QF_BV's time over 40 closure questions each."""
-    return z3.Then("propagate-values", "solve-eqs", "bit-blast", "sat").solver()
+    return z3.Then("propagate-values", "solve-eqs", "bit-blast", "sat", ctx=ctx).solver()
 
 
 def _ask(timeout_s: float | None, *assertions: z3.BoolRef) -> str:

@@ -609,6 +609,7 @@ def _certify_part(exp: Exploration, nodes: list, index: dict, member: Lazy, afte
     a claim is not confirmed), "nexts" (per state, the indices of its confirmed successors)
     and "texts" (the members as SMT-LIB2)."""
     system = exp.system
+    own = OwnContext()
     failed: dict[str, str] = {}
     nexts: list[list[int]] = []
     last = time.monotonic()
@@ -617,17 +618,20 @@ def _certify_part(exp: Exploration, nodes: list, index: dict, member: Lazy, afte
             last = time.monotonic()
             report(i - lo, "z3")
         u, here = nodes[i], member[i]
-        found = _closed_from(system, exp.graph, u, here, trans, after, index)
+        found = _closed_from(system, exp.graph, u, here, trans, after, index, own)
         if isinstance(found, str):
             return {"closure": f"I ∧ T ⇒ I′ is not confirmed by z3 ({found}), from a state at "
                                f"depth {exp.graph.nodes[u].get('depth')}"}
         nexts.append(found)
-        for label, bads, context in (("I ⇒ P (state claims)", bad_states, (here,)),
-                                     ("I ∧ T ⇒ P (step claims)", bad_steps, (here, trans))):
+        mine = own.moved(here)
+        for label, bads, context in (("I ⇒ P (state claims)", bad_states, (mine,)),
+                                     ("I ∧ T ⇒ P (step claims)", bad_steps,
+                                      (mine, own.kept(trans)))):
             open_ = [name for name in names if name not in failed and not z3.is_false(bads[name])]
-            if open_ and _refuted("", _solver(*context), z3.Or([bads[n] for n in open_])):
+            if open_ and _refuted("", own.solver(*context),
+                                  z3.Or([own.kept(bads[n]) for n in open_])):
                 for name in open_:
-                    why = _refuted(label, _solver(*context), bads[name])
+                    why = _refuted(label, own.solver(*context), own.kept(bads[name]))
                     if why:
                         failed[name] = why
     if report:
@@ -662,15 +666,16 @@ closure query before the certificate gives up."""
 
 
 def _closed_from(system, graph: nx.DiGraph, u, here: z3.BoolRef, trans: z3.BoolRef,
-                 after: Lazy, index: dict) -> list[int] | str:
+                 after: Lazy, index: dict, own: "OwnContext | None" = None) -> list[int] | str:
     """The visited states T leads to from the class of u, as z3 confirms (their indices):
     u's graph successors, plus those z3's models show (each decoded and found visited); or
-    why not."""
+    why not.  With `own`, z3 is asked in that context (the terms are translated into it)."""
     allowed = [index[v] for v in graph.successors(u)]
     decode = getattr(system, "visited_state", None)
     for _ in range(EXTRA_SUCCESSORS + 1):
-        solver = _solver(here, trans, z3.Not(z3.Or([after[v] for v in allowed]))
-                         if allowed else z3.BoolVal(True))
+        others = z3.Not(z3.Or([after[v] for v in allowed])) if allowed else z3.BoolVal(True)
+        solver = (_solver(here, trans, others) if own is None else
+                  own.solver(own.moved(here), own.kept(trans), own.moved(others)))
         res = solver.check()
         if res == z3.unsat:
             return allowed
@@ -678,7 +683,8 @@ def _closed_from(system, graph: nx.DiGraph, u, here: z3.BoolRef, trans: z3.BoolR
             if solver.reason_unknown() in INTERRUPT_REASONS:
                 raise KeyboardInterrupt
             return f"unknown: {solver.reason_unknown()}"
-        nxt = decode(solver.model(), 1) if decode else None
+        model = solver.model() if own is None else own.model(solver.model())
+        nxt = decode(model, 1) if decode else None
         if nxt is None or nxt not in index or index[nxt] in allowed:
             return "sat: a next state outside the visited set"
         allowed.append(index[nxt])
@@ -698,6 +704,55 @@ def _yices_part(members: list[z3.BoolRef], after: Lazy, nexts: list[list[int]],
         if answer != "unsat":
             return f"{cond.label} is not confirmed by the second solver, yices ({answer})"
     return None
+
+
+class OwnContext:
+    """A z3 context of the certificate's own, for the questions asked per visited state.
+
+    z3 answers the same question several times slower in a context where other large terms
+    live (`python benchmarks/context_bloat.py`, two runs: the closure questions of
+    bug-lock-kept-on-failure took 5.8–5.9 s in a fresh process and 16.3–18.3 s once three
+    Xenonite encodings had been built beside them; in a context of their own 5.1–5.8 and
+    5.5–6.1 s).  So each
+    question's terms are translated into this context: those shared by every question (T,
+    the claims) once (`kept`), a state's own predicates each time (`moved`).  Translation
+    copies a term exactly; the answers are z3's as before."""
+
+    def __init__(self) -> None:
+        self.ctx = z3.Context()
+        self._kept: dict[int, tuple[z3.ExprRef, z3.ExprRef]] = {}
+
+    def kept(self, term: z3.ExprRef) -> z3.ExprRef:
+        """`term` in this context, translated once and kept for the next question."""
+        got = self._kept.get(term.get_id())
+        if got is None or got[0] is not term:
+            got = self._kept[term.get_id()] = (term, term.translate(self.ctx))
+        return got[1]
+
+    def moved(self, term: z3.ExprRef) -> z3.ExprRef:
+        """`term` in this context, not kept (a term of one question)."""
+        return term if term.ctx is self.ctx else term.translate(self.ctx)
+
+    def solver(self, *assertions: z3.BoolRef) -> z3.Solver:
+        """`_solver` in this context; the assertions must be in it already."""
+        solver = member_solver(self.ctx)
+        solver.add(*assertions)
+        return solver
+
+    def model(self, model: z3.ModelRef) -> "_Translated":
+        """A model of this context that evaluates the main context's terms."""
+        return _Translated(self, model)
+
+
+class _Translated:
+    """What the decoders ask of a model (`eval`), for terms of the main context."""
+
+    def __init__(self, own: OwnContext, model: z3.ModelRef) -> None:
+        self.own, self.inner = own, model
+
+    def eval(self, term: z3.ExprRef, model_completion: bool = False) -> z3.ExprRef:
+        value = self.inner.eval(self.own.kept(term), model_completion=model_completion)
+        return value.translate(term.ctx)
 
 
 def _solver(*assertions: z3.BoolRef) -> z3.Solver:

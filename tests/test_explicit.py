@@ -314,6 +314,19 @@ def test_certificate_refuses_a_state_set_that_is_not_closed() -> None:
     assert v.status == HOLDS_TO_DEPTH and "not proved" in v.reason, v.describe()
 
 
+def test_a_successor_missing_from_the_graph_is_found_by_z3s_model() -> None:
+    """The graph only chooses the questions: with an edge taken out, z3's model of the
+    closure question shows the missing successor, it is decoded (from the certificate's own
+    z3 context) and found visited, and the set is still certified, with the edge back in
+    the certificate's successor lists."""
+    exp = explore(_scn("scenario1"), 40)
+    nodes = list(exp.graph.nodes)
+    u, v = next((a, b) for a, b in exp.graph.edges if a != b)
+    exp.graph.remove_edge(u, v)
+    assert certify_closed(exp, PROPERTIES) == dict.fromkeys(PROPERTIES), "certificate refused"
+    assert nodes.index(v) in exp.certificate.nexts[nodes.index(u)], exp.certificate.nexts
+
+
 def test_second_solver_refuses_a_state_set_that_is_not_closed() -> None:
     """Yices is asked the same conditions on its own (not only when z3 agreed)."""
     from promisecheck.proofs.explicit import _yices_part
