@@ -713,10 +713,9 @@ class OwnContext:
     live (`python benchmarks/context_bloat.py`, two runs: the closure questions of
     bug-lock-kept-on-failure took 5.8–5.9 s in a fresh process and 16.3–18.3 s once three
     Xenonite encodings had been built beside them; in a context of their own 5.1–5.8 and
-    5.5–6.1 s).  So each
-    question's terms are translated into this context: those shared by every question (T,
-    the claims) once (`kept`), a state's own predicates each time (`moved`).  Translation
-    copies a term exactly; the answers are z3's as before."""
+    5.5–6.1 s).  So each question's terms are translated into this context: those shared by
+    every question (T, the claims) once (`kept`), a state's own predicates each time
+    (`moved`).  Translation copies a term exactly; the answers are z3's as before."""
 
     def __init__(self) -> None:
         self.ctx = z3.Context()
