@@ -5,7 +5,8 @@
         [--solvers z3,yices,bitwuzla] [--without promise_graph_acyclic] [--no-sat]
 
 The queries (proofs/solvers.bmc_query, what BMC asks at depth k):
-  - Xenonite 2 × 2 at depths 4..6, all six properties at once: unsat;
+  - Xenonite 2 × 2 at depths 4..6, every property at once (or all but `--without`): unsat
+    to depth 5; from depth 6 on promise_graph_acyclic's violation makes it sat unless left out;
   - catalogue entries with a planted bug, the violated property at its violation depth
     (found first by z3's BMC, not timed): sat, and every solver's model must decode and
     replay on the executive (a row says "replayed" only then).
