@@ -6,10 +6,10 @@
 
 Runs the search with times relative to now on Xenonite (Apr-2022) until it closes, then for
 `--count` visited states from index `--first` on, times the three questions `certify_closed`
-asks of each (a fresh z3 QF_BV solver each; the closure in a z3 context of its own, as the
-certificate asks it, the claims in the main context): the closure (`_closed_from`, with the number of
-solves it needed), the state claims and the step claims of the properties the search did not
-violate; and, for comparison, the step claims asked of the closure's solver after its check.
+asks of each (a fresh z3 solver each): the closure (`_closed_from`, with the number of solves
+it needed; in a z3 context of its own, as the certificate asks it), the state claims and the
+step claims of the properties the search did not violate (in the main context); and, for
+comparison, the step claims asked of the closure's solver after its check.
 
 `--solvers`: instead, the closure question of each of those states (its graph successors),
 asked of z3's QF_BV set-up and of `member_solver` (proofs/closed_set.py) side by side, and of

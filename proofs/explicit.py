@@ -666,16 +666,15 @@ closure query before the certificate gives up."""
 
 
 def _closed_from(system, graph: nx.DiGraph, u, here: z3.BoolRef, trans: z3.BoolRef,
-                 after: Lazy, index: dict, own: "OwnContext | None" = None) -> list[int] | str:
+                 after: Lazy, index: dict, own: "OwnContext") -> list[int] | str:
     """The visited states T leads to from the class of u, as z3 confirms (their indices):
     u's graph successors, plus those z3's models show (each decoded and found visited); or
-    why not.  With `own`, z3 is asked in that context (the terms are translated into it)."""
+    why not.  z3 is asked in the context `own` (the terms are translated into it)."""
     allowed = [index[v] for v in graph.successors(u)]
     decode = getattr(system, "visited_state", None)
     for _ in range(EXTRA_SUCCESSORS + 1):
         others = z3.Not(z3.Or([after[v] for v in allowed])) if allowed else z3.BoolVal(True)
-        solver = (_solver(here, trans, others) if own is None else
-                  own.solver(own.moved(here), own.kept(trans), own.moved(others)))
+        solver = own.solver(own.moved(here), own.kept(trans), own.moved(others))
         res = solver.check()
         if res == z3.unsat:
             return allowed
@@ -683,8 +682,7 @@ def _closed_from(system, graph: nx.DiGraph, u, here: z3.BoolRef, trans: z3.BoolR
             if solver.reason_unknown() in INTERRUPT_REASONS:
                 raise KeyboardInterrupt
             return f"unknown: {solver.reason_unknown()}"
-        model = solver.model() if own is None else own.model(solver.model())
-        nxt = decode(model, 1) if decode else None
+        nxt = decode(own.model(solver.model()), 1) if decode else None
         if nxt is None or nxt not in index or index[nxt] in allowed:
             return "sat: a next state outside the visited set"
         allowed.append(index[nxt])
